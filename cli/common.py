@@ -33,7 +33,8 @@ def guarded(fn: Callable[[], T]) -> T:
 
 
 def print_rows(rows: list[dict[str, Any]], fmt: str) -> None:
-    """Print rows as an aligned table, JSON (a list, stdout only) or CSV."""
+    """Print rows as an aligned table, JSON (a list, stdout only), CSV or a Markdown
+    table (``md``)."""
     if fmt == "json":
         sys.stdout.write(json.dumps(rows, indent=2) + "\n")
         return
@@ -45,6 +46,12 @@ def print_rows(rows: list[dict[str, Any]], fmt: str) -> None:
         typer.echo(",".join(cols))
         for r in rows:
             typer.echo(",".join(str(r[c]) for c in cols))
+        return
+    if fmt == "md":
+        typer.echo("| " + " | ".join(cols) + " |")
+        typer.echo("|" + "---|" * len(cols))
+        for r in rows:
+            typer.echo("| " + " | ".join(str(r[c]) for c in cols) + " |")
         return
     cells = [[str(r[c]) for c in cols] for r in rows]
     widths = [max(len(c), *(len(row[k]) for row in cells)) for k, c in enumerate(cols)]

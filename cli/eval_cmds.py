@@ -245,14 +245,20 @@ def _run_configs(prepared: list[Any], trials: int, store: Any, workers: int,
 def eval_cmd(
     planner: list[str] = typer.Option(..., "--planner", "-p",
                                       help="planner name or module:Class (repeatable)"),
-    world: str = typer.Option("lobby", "--world", "-w", help="built-in world name or file"),
+    world: str = typer.Option("lobby", "--world", "-w",
+                              help="built-in world name or file; 'barn': the BARN benchmark "
+                                   "(every world of --split)"),
+    split: str = typer.Option("test", "--split", help="BARN split with --world barn: "
+                                                      "train | test | all"),
     peds: str | None = typer.Option(None, "--peds",
                                     help="crowd sizes, comma-separated (default: the world's)"),
     trials: int = typer.Option(4, "--trials", min=1, help="trials per configuration"),
     goals: int | None = typer.Option(None, "--goals", min=1,
                                      help="legs per trial (default: the world's goal count)"),
     seed: int = typer.Option(0, "--seed", min=0, help="base seed (paired across planners)"),
-    perception: str = typer.Option("mht", "--perception", help="mht | gnn | ground-truth"),
+    perception: str | None = typer.Option(None, "--perception",
+                                          help="mht | gnn | ground-truth (default: mht; "
+                                               "ground-truth for BARN)"),
     workers: int = typer.Option(1, "--workers", "-j", min=1, help="local worker processes"),
     scheduler: str | None = typer.Option(None, "--scheduler",
                                          help="Dask scheduler address, tcp://HOST:PORT"),
@@ -283,28 +289,57 @@ def eval_cmd(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="progress bar"),
 ) -> None:
     """Evaluate planners with the DRL-VO protocol; store the runs and print the results."""
+    from navkit.eval import barn_suite
     from navkit.eval.runner import prepare, summarize
 
     _check_format(fmt, EVAL_FORMATS)
     sizes = _parse_peds(peds)
     extra = _protocol_assignments(protocol)
-    proto = _protocol(**{**extra, **{k: v for k, v in dict(
+    flags = {**extra, **{k: v for k, v in dict(
         goal_tolerance=goal_tolerance, timeout_factor=timeout_factor, timeout_min_s=timeout_min,
         on_collision=on_collision, control_hz=control_hz, perception_hz=perception_hz,
-        realtime=realtime or None).items() if v is not None}})
-    prepared = [_guard(lambda p=p, n=n: prepare(p, world, n, perception, goals, seed, param,
-                                                 proto, planner))
-                for p in planner for n in sizes]
+        realtime=realtime or None).items() if v is not None}}
+    suite = world == barn_suite.SUITE_NAME
+    if suite:
+        worlds = _guard(lambda: barn_suite.split_worlds(split))
+        proto = _guard(lambda: barn_suite.barn_protocol(_protocol(), flags))
+        perception = perception or "ground-truth"
+    else:
+        worlds = [world]
+        proto = _protocol(**flags)
+        perception = perception or "mht"
+    prepared = [_guard(lambda p=p, n=n, w=w: prepare(p, w, n, perception, goals, seed, param,
+                                                      proto, planner))
+                for p in planner for n in sizes for w in worlds]
     st = _open_store(store)
     with st:
         if fresh:
             for prep in prepared:
                 st.delete_run(prep.config.run_id)
         report = _run_configs(prepared, trials, st, workers, scheduler, progress, label)
-        rows = [_guard(lambda r=r: summarize(st, r)) for r in report.run_ids]
+        if suite:
+            rows = _guard(lambda: barn_suite.barn_rows(st, report.run_ids))
+        else:
+            rows = [_guard(lambda r=r: summarize(st, r)) for r in report.run_ids]
         _note(f"stored in {st.path}: {report.trials_run} trials computed, "
               f"{report.trials_skipped} already stored ({report.wall_s:.1f} s)")
-    _print_results(rows, fmt)
+    if suite:
+        _print_barn(rows, fmt)
+    else:
+        _print_results(rows, fmt)
+
+
+def _print_barn(rows: list[dict[str, Any]], fmt: str) -> None:
+    """BARN score rows: JSON and CSV carry every field, the tables the formatted ones."""
+    from navkit.eval.barn_suite import barn_table_rows
+
+    if fmt == "latex":
+        fail(["--format latex is not available for BARN scores; use table, md, json or csv"])
+    if fmt in ("json", "csv"):
+        print_rows([{k: v for k, v in r.items() if fmt == "json" or k != "run_ids"}
+                    for r in rows], fmt)
+    else:
+        print_rows(barn_table_rows(rows), fmt)
 
 
 # --------------------------------------------------------------------------- runs
@@ -340,36 +375,61 @@ def runs_cmd(store: Path | None = typer.Option(None, "--store", help=STORE_HELP)
 # --------------------------------------------------------------------------- report
 
 
-def _rows_for(st: Any, refs: list[str]) -> list[dict[str, Any]]:
-    from navkit.eval.runner import summarize
-
+def _run_ids(st: Any, refs: list[str]) -> list[str]:
     ids = _guard(lambda: st.resolve(refs)) if refs else [r.run_id for r in _guard(st.runs)]
     if not ids:
         fail(["no runs stored yet; run `navkit eval` first"])
+    return ids
+
+
+def _rows_for(st: Any, ids: list[str]) -> list[dict[str, Any]]:
+    from navkit.eval.runner import summarize
+
     rows = [_guard(lambda r=r: summarize(st, r)) for r in ids]
     return [r for r in rows if r["legs"]]
 
 
 def report_cmd(runs: list[str] = typer.Argument(None, help="run ids or labels (default: all)"),
                store: Path | None = typer.Option(None, "--store", help=STORE_HELP),
-               fmt: str = typer.Option("md", "--format", help="md | latex | csv"),
+               fmt: str = typer.Option("md", "--format", help="md | latex | csv | json"),
                metric: list[str] = typer.Option([], "--metric", "-m",
                                                 help="metrics to show (default: the paper's "
                                                      "four; repeatable)"),
                out: Path | None = typer.Option(None, "--out", help="write to a file")) -> None:
-    """Stored results laid out like the paper's Tables II-IV (planners across)."""
+    """Stored results laid out like the paper's Tables II-IV (planners across); BARN runs
+    as one score row per planner."""
+    import contextlib
+    import io
+
+    from navkit.eval.barn_suite import barn_rows, is_barn_run
     from navkit.report.tables import METRICS, PAPER_METRICS, render_table
 
-    _check_format(fmt, ("md", "latex", "csv"))
+    _check_format(fmt, ("md", "latex", "csv", "json"))
     for m in metric:
         if m not in METRICS:
             fail([f"--metric {m}: unknown; choose from {', '.join(METRICS)}"])
     st = _open_store(store, create=False)
     with st:
-        rows = _rows_for(st, list(runs or []))
-    if not rows:
+        ids = _run_ids(st, list(runs or []))
+        barn_ids = [r for r in ids if is_barn_run(st.config(r))]
+        rows = _rows_for(st, [r for r in ids if r not in barn_ids])
+        barn = _guard(lambda: barn_rows(st, barn_ids)) if barn_ids else []
+    if not rows and not barn:
         fail(["the selected runs have no complete trials yet"])
-    text = render_table(rows, fmt, tuple(metric) or PAPER_METRICS)
+    if barn and fmt == "latex":
+        fail(["--format latex is not available for BARN scores; use md, csv or json"])
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        if fmt == "json":
+            print(json.dumps({"runs": rows, "barn": barn} if barn else rows, indent=2))
+        else:
+            if rows:
+                print(render_table(rows, fmt, tuple(metric) or PAPER_METRICS), end="")
+            if barn:
+                if rows:
+                    print()
+                _print_barn(barn, fmt)
+    text = buf.getvalue()
     if out is None:
         typer.echo(text, nl=False)
     else:
@@ -401,15 +461,7 @@ def compare_cmd(run_a: str = typer.Argument(..., help="baseline run id or label"
     if fmt != "json":
         _note(f"A = {ids[0]} ({ca.planner}, {ca.world}, {ca.peds} peds), "
               f"B = {ids[1]} ({cb.planner}, {cb.world}, {cb.peds} peds)")
-    if fmt == "md":
-        cols = list(rows[0])
-        typer.echo("| " + " | ".join(cols) + " |")
-        typer.echo("|" + "---|" * len(cols))
-        for r in rows:
-            typer.echo("| " + " | ".join("-" if r[c] is None else str(r[c]) for c in cols)
-                       + " |")
-        return
-    if fmt == "table":
+    if fmt in ("table", "md"):
         rows = [{k: ("-" if v is None else v) for k, v in r.items()} for r in rows]
     print_rows(rows, fmt)
 

@@ -19,6 +19,13 @@ robot's limits and the world advances one step; the step's state is logged for t
 (:mod:`navkit.eval.metrics`). A planner that raises or returns a non-finite command fails the
 leg with the error recorded, and the trial goes on with the next leg.
 
+Unknown maps (``navigation.map: unknown`` in the scenario, as in the BARN Challenge): the
+robot starts each trial with an empty :class:`~navkit.world.mapping.ScanMapper`, every scan is
+integrated into it at its odometry pose, the global path is planned on it (unseen cells
+free) and replanned when :meth:`~navkit.world.mapping.ScanMapper.should_replan` says so, and
+the observation's ``grid`` is that map. The leg's timeout is still computed from the path on
+the true static map (the protocol's definition, not the robot's knowledge).
+
 Nothing here depends on wall-clock time unless ``realtime`` is on, so a trial gives the same
 numbers in any process, on any executor.
 """
@@ -311,12 +318,39 @@ class _Trial:
         self.perception.update(self.snap)
         self.ped_radius = self.snap.ped_radius
         self.inflation = self.spec.radius + self.proto.path_margin_m
+        self.mapper = None
+        if self.scenario.navigation.map == "unknown":
+            from navkit.world.mapping import ScanMapper, beam_angles
+
+            self.mapper = ScanMapper.for_scenario(self.scenario)
+            self.beam_angles = beam_angles(self.snap.scan_angle_min,
+                                           self.snap.scan_angle_increment,
+                                           len(self.snap.scan))
+            self.map_scan(self.snap)
 
     # -- helpers ---------------------------------------------------------------------------
 
-    def plan(self, start_xy: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, bool]:
-        path = self.grid.plan((float(start_xy[0]), float(start_xy[1])),
-                              (float(goal[0]), float(goal[1])), self.inflation)
+    def map_scan(self, snap) -> None:
+        """Integrate the snapshot's scan into the unknown-map mapper (if there is one)."""
+        if self.mapper is not None:
+            self.mapper.update(snap.odom_pose, snap.scan, self.beam_angles, self.range_max)
+
+    @property
+    def robot_grid(self):
+        """The map the robot navigates by: the static map, or the one built from scans."""
+        return self.grid if self.mapper is None else self.mapper.grid
+
+    def plan(self, start_xy: np.ndarray, goal: np.ndarray, time_s: float | None = None,
+             known: bool = False) -> tuple[np.ndarray, bool]:
+        """A global path (K, 2) from ``start_xy`` to ``goal`` and whether the planner found
+        one (else the straight segment). On the robot's map, or with ``known`` on the true
+        static map (for the timeout)."""
+        s = (float(start_xy[0]), float(start_xy[1]))
+        g = (float(goal[0]), float(goal[1]))
+        if self.mapper is None or known:
+            path = self.grid.plan(s, g, self.inflation)
+        else:
+            path = self.mapper.plan(s, g, self.inflation, time=time_s)
         if path is None or len(path) < 2:
             return np.array([start_xy[:2], goal], dtype=float), False
         return path, True
@@ -381,6 +415,7 @@ class _Trial:
         self.sim.place_robot(tuple(float(v) for v in pose))
         self.snap = self.sim.step(0.0, 0.0)
         self.history.restart(self.snap.scan)
+        self.map_scan(self.snap)
         self.perception.reset()
         self.perception.update(self.snap)
 
@@ -414,8 +449,9 @@ class _Trial:
         snap = self.snap
         odom = snap.odom_pose
         start = snap.robot_pose.copy()
-        path, planned = self.plan(odom[:2], goal)
-        global_len = path_length(path)
+        path, planned = self.plan(odom[:2], goal, snap.time)
+        global_len = path_length(path if self.mapper is None
+                                 else self.plan(odom[:2], goal, known=True)[0])
         timeout_s = proto.timeout_min_s + proto.timeout_factor * global_len / self.spec.v_max
         pursuit = PurePursuit(path, proto.lookahead_m)
         log: dict[str, list[float]] = {c: [] for c in STEP_COLUMNS}
@@ -463,8 +499,11 @@ class _Trial:
                 pending = None
             if k >= next_decision and pending is None:
                 ox, oy = float(odom[0]), float(odom[1])
-                if np.hypot(path[:, 0] - ox, path[:, 1] - oy).min() > proto.replan_distance_m:
-                    new_path, ok = self.plan(odom[:2], goal)
+                off_path = np.hypot(path[:, 0] - ox, path[:, 1] - oy).min() \
+                    > proto.replan_distance_m
+                if off_path or (self.mapper is not None and self.mapper.should_replan(
+                        snap.time, path, odom[:2], self.inflation)):
+                    new_path, ok = self.plan(odom[:2], goal, snap.time)
                     if ok:
                         path = new_path
                         pursuit = PurePursuit(path, proto.lookahead_m)
@@ -476,7 +515,7 @@ class _Trial:
                     history=self.history, angle_min=snap.scan_angle_min,
                     angle_increment=snap.scan_angle_increment, range_min=self.range_min,
                     range_max=self.range_max, tracks_odom=self.perception.tracks_at(snap.time),
-                    path=path, subgoal=subgoal, goal=goal, grid=self.grid)
+                    path=path, subgoal=subgoal, goal=goal, grid=self.robot_grid)
                 tic = time.perf_counter()
                 try:
                     cmd = planner.act(obs)
@@ -509,6 +548,7 @@ class _Trial:
             self.snap = snap
             k += 1
             self.history.push(snap.scan)
+            self.map_scan(snap)
             if snap.step % self.perc_every == 0:
                 tracks = self.perception.update(snap)
                 if tracking is not None and snap.step % self.track_every == 0:

@@ -7,7 +7,10 @@
 
 Each decision builds the DRL-VO observation from the planner's Observation
 (:func:`navkit.learning.features.drlvo_features`), runs the network and maps its action
-a in [-1, 1]^2 to ``v = (a0 + 1) / 2 * v_max``, ``w = a1 * w_max``. By default the action is the
+a in [-1, 1]^2 to ``v = (a0 + 1) / 2 * v_scale``, ``w = a1 * w_scale`` with the training
+robot's limits (the Turtlebot2's 0.5 m/s and 2 rad/s, as the original's ``v = (a0 + 1) * 0.25``,
+``w = 2 a1``), then clips to the robot's own limits: on another robot the policy keeps the
+commands it was trained to give. By default the action is the
 policy's mean (deterministic); ``sample=True`` draws from the policy's Gaussian with the
 planner's seeded generator, as the original did at inference. Deployment overrides of the
 original, both off by default and reported in ``Command.debug.fallback`` when they fire:
@@ -16,6 +19,14 @@ original, both off by default and reported in ``Command.debug.fallback`` when th
   ``safety_distance`` = 0.4 m, stop and turn at ``safety_turn`` = 0.7 rad/s;
 - ``goal_stop_distance``: stop when the goal is this close (the original: 0.9 m, which
   matched its 0.9 m goal tolerance; navkit's worlds use 0.3 m, so the default 0 disables it).
+
+``barn=True`` is the paper's deployment on the Jackal in the BARN Challenge (T-RO 2023,
+Sec. VI-D): the lidar history reads the whole 270 deg scan instead of the front 180 deg (the
+same 80 sectors, so the same network), the pedestrian grids are zero, the sub-goal is taken
+with a 1 m lookahead (``barn_lookahead``) on the global path, and the speed at a0 = 1
+switches between ``barn_fast_speed`` = 2 m/s, when the nearest return within
++/-``barn_sector_deg`` = 30 deg is at least ``barn_clear_distance`` = 2.2 m away, and
+``barn_slow_speed`` = 0.5 m/s otherwise.
 
 Weight files (``navkit/learning/weights/<kind>-<network>.pt``) are torch files read with
 ``torch.load(weights_only=True)``: a dict with ``format``, ``kind``, ``network``, ``features``
@@ -30,6 +41,7 @@ torch is imported at the first decision, not when this module is imported.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -178,6 +190,21 @@ class LearnedParams(PlannerParams):
                                "[rad/s]")
     goal_stop_distance: float = Field(0.0, ge=0, description="stop when the goal is within "
                                       "this distance; 0 disables (the original: 0.9) [m]")
+    v_scale: float = Field(0.5, gt=0, description="forward speed at a0 = 1, the training "
+                           "robot's top speed (v = (a0 + 1) / 2 * v_scale) [m/s]")
+    w_scale: float = Field(2.0, gt=0, description="turn rate at a1 = 1, the training robot's "
+                           "limit (w = a1 * w_scale) [rad/s]")
+    barn: bool = Field(False, description="the paper's BARN deployment: full 270 deg lidar "
+                       "history, zero pedestrian grids, barn_lookahead sub-goal, speed switch "
+                       "[-]")
+    barn_lookahead: float = Field(1.0, gt=0, description="sub-goal lookahead with barn [m]")
+    barn_fast_speed: float = Field(2.0, gt=0, description="v_scale with barn when the front "
+                                   "is clear [m/s]")
+    barn_slow_speed: float = Field(0.5, gt=0, description="v_scale with barn otherwise [m/s]")
+    barn_clear_distance: float = Field(2.2, gt=0, description="the front counts as clear when "
+                                       "its nearest return is at least this far [m]")
+    barn_sector_deg: float = Field(30.0, gt=0, le=180, description="half-width of the front "
+                                   "sector of the speed switch [deg]")
     threads: int | None = Field(1, ge=1, le=64, description="torch CPU threads set at reset "
                                 "(process-wide); None leaves torch's setting [-]")
     fuse: bool = Field(True, description="fold batch norms into convolutions for faster "
@@ -227,12 +254,17 @@ class _LearnedPlanner(Planner):
             if torch.get_num_threads() != self.params.threads:
                 torch.set_num_threads(self.params.threads)
         self.model_, self.features_, self.info_ = self.load()
+        if self.params.barn:
+            self.features_ = dataclasses.replace(self.features_, fov="full",
+                                                 lookahead=self.params.barn_lookahead)
         self.safety_fired_ = 0
 
     def policy_action(self, obs: Observation) -> np.ndarray:
         """The network's action (2,) in [-1, 1] for ``obs`` (mean, or a sample)."""
         import torch
 
+        if self.params.barn:
+            obs = self._barn_view(obs)
         flat = drlvo_features(obs, self.features_).flat()
         with torch.no_grad():
             mean = self.model_(torch.from_numpy(flat)[None])[0].numpy().astype(float)
@@ -240,12 +272,37 @@ class _LearnedPlanner(Planner):
         a = mean + std * self.rng_.standard_normal(2) if self.params.sample else mean
         return np.clip(np.nan_to_num(a), -1.0, 1.0)
 
+    def _barn_view(self, obs: Observation) -> Observation:
+        """The observation as the BARN deployment feeds it: no pedestrians, the sub-goal at
+        ``barn_lookahead`` on the path (robot frame, so pursued from the origin)."""
+        from navkit.tracking.tracks import Tracks
+        from navkit.world.pure_pursuit import PurePursuit
+
+        sub = obs.subgoal
+        if len(obs.path) >= 2:
+            sub = PurePursuit(np.asarray(obs.path, dtype=float),
+                              self.params.barn_lookahead).subgoal(0.0, 0.0)
+        return dataclasses.replace(obs, tracks=Tracks.empty(), subgoal=np.asarray(sub))
+
+    def speed_scale(self, obs: Observation) -> float:
+        """The forward speed at a0 = 1 [m/s]: ``v_scale``, or with ``barn`` the switch on
+        the nearest front return."""
+        p = self.params
+        if not p.barn:
+            return p.v_scale
+        scan = obs.scan
+        front = np.abs(scan.angles) <= math.radians(p.barn_sector_deg)
+        r = scan.ranges[front]
+        r = r[np.isfinite(r)]
+        clear = r.size == 0 or float(r.min()) >= p.barn_clear_distance
+        return p.barn_fast_speed if clear else p.barn_slow_speed
+
     def act(self, obs: Observation) -> Command:
         p = self.params
         robot = obs.robot
         a = self.policy_action(obs)
-        v = (a[0] + 1.0) * 0.5 * robot.v_max
-        w = a[1] * robot.w_max
+        v = (a[0] + 1.0) * 0.5 * self.speed_scale(obs)
+        w = a[1] * p.w_scale
         fallback = None
         if p.goal_stop_distance > 0 and math.hypot(*obs.goal) <= p.goal_stop_distance:
             v, w, fallback = 0.0, 0.0, "goal within goal_stop_distance: stop"

@@ -18,6 +18,15 @@ Stages (``navkit train demos|cnn|drlvo|drl|all``), each checkpointed and resumab
    CNN lacks, is fitted to Monte-Carlo returns of the starting policy with the rest frozen, so
    that the first policy gradients do not follow a random critic.
 
+   Two departures from the original, both against the collapse it is known for: the critic
+   has its own copy of the backbone (``separate_critic``; SB3's
+   ``share_features_extractor=False``), started from the CNN's weights too, so that value
+   regression on returns of +-20 cannot overwrite the pre-trained features the actor relies
+   on; and batch normalisation keeps the CNN's running statistics during PPO (its layers stay
+   in eval mode; their affine weights still learn). With batch statistics in the update, the
+   log-probabilities of the update differ from those of the rollout before any step is
+   taken, which made a third of all samples clip on the first epoch.
+
 Selection and the spinning guard: every ``eval_every`` steps the deterministic policy runs on
 held-aside seeds (never used for training episodes); the checkpoint with the best success is
 kept (the starting policy is evaluated first, so the result is never worse than the CNN on
@@ -260,6 +269,7 @@ class PPOConfig:
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     log_std_init: float = -1.0
+    separate_critic: bool = True
     n_envs: int = 1
     eval_every: int = 5120
     eval_episodes: int = 16
@@ -279,7 +289,8 @@ def _sb3_policy_kwargs(cfg: PPOConfig) -> dict[str, Any]:
     return {"features_extractor_class": _extractor_class(),
             "features_extractor_kwargs": {"network": cfg.network},
             "net_arch": {"pi": [256], "vf": [128]}, "activation_fn": nn.Tanh,
-            "log_std_init": cfg.log_std_init, "ortho_init": False}
+            "log_std_init": cfg.log_std_init, "ortho_init": False,
+            "share_features_extractor": not cfg.separate_critic}
 
 
 _EXTRACTOR: Any = None
@@ -289,6 +300,7 @@ def _extractor_class() -> Any:
     """The SB3 features extractor wrapping :class:`~navkit.learning.networks.FeatureNet`."""
     global _EXTRACTOR
     if _EXTRACTOR is None:
+        import torch
         from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
         from navkit.learning.networks import FeatureNet, network_spec
@@ -302,6 +314,15 @@ def _extractor_class() -> Any:
             def forward(self, obs: Any) -> Any:
                 return self.net(obs)
 
+            def train(self, mode: bool = True) -> Any:
+                # batch normalisation keeps the pre-trained running statistics (see the
+                # module docstring): PPO's update must see the rollout's function
+                super().train(mode)
+                for m in self.modules():
+                    if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+                        m.eval()
+                return self
+
         DRLVOExtractor.__module__ = __name__
         DRLVOExtractor.__qualname__ = "DRLVOExtractor"
         _EXTRACTOR = DRLVOExtractor
@@ -314,7 +335,9 @@ def actor_critic_into_sb3(ac: Any, policy: Any) -> None:
     :func:`_sb3_policy_kwargs` (the critic only when ``ac`` has one)."""
     import torch
 
-    policy.features_extractor.net.load_state_dict(ac.features.state_dict())
+    policy.pi_features_extractor.net.load_state_dict(ac.features.state_dict())
+    if policy.vf_features_extractor is not policy.pi_features_extractor:
+        policy.vf_features_extractor.net.load_state_dict(ac.features.state_dict())
     policy.mlp_extractor.policy_net.load_state_dict(ac.pi.state_dict())
     policy.action_net.load_state_dict(ac.action.state_dict())
     with torch.no_grad():
@@ -325,15 +348,18 @@ def actor_critic_into_sb3(ac: Any, policy: Any) -> None:
 
 
 def sb3_to_actor_critic(policy: Any, network: str) -> Any:
-    """The ActorCritic holding an SB3 policy's weights (eval mode)."""
+    """The ActorCritic holding an SB3 policy's weights (eval mode). The critic comes along
+    only when it shares the actor's backbone (an ActorCritic has one backbone)."""
     from navkit.learning.networks import ActorCritic
 
-    ac = ActorCritic(network, critic=True)
-    ac.features.load_state_dict(policy.features_extractor.net.state_dict())
+    shared = policy.vf_features_extractor is policy.pi_features_extractor
+    ac = ActorCritic(network, critic=shared)
+    ac.features.load_state_dict(policy.pi_features_extractor.net.state_dict())
     ac.pi.load_state_dict(policy.mlp_extractor.policy_net.state_dict())
     ac.action.load_state_dict(policy.action_net.state_dict())
-    ac.vf.load_state_dict(policy.mlp_extractor.value_net.state_dict())
-    ac.value.load_state_dict(policy.value_net.state_dict())
+    if shared:
+        ac.vf.load_state_dict(policy.mlp_extractor.value_net.state_dict())
+        ac.value.load_state_dict(policy.value_net.state_dict())
     ac.log_std.data.copy_(policy.log_std.data)
     return ac.eval()
 

@@ -106,3 +106,36 @@ def test_shipped_weights_drive(cls, observation):
     cmd = p.act(observation())
     assert math.isfinite(cmd.v) and math.isfinite(cmd.w)
     assert 0.0 <= cmd.v <= TURTLEBOT2.v_max
+
+
+def test_action_keeps_the_training_robots_scale_on_another_robot(weights_file, observation):
+    from navkit.robot import JACKAL
+
+    planner = DRLVOPlanner(weights=str(weights_file()))
+    planner.reset(JACKAL, np.array([5.0, 0.0]), seed=0)
+    cmd = planner.act(observation(robot=JACKAL))
+    a = cmd.debug.sample
+    # the Turtlebot2's 0.5 m/s and 2 rad/s, not the Jackal's 2 m/s and 3.14 rad/s
+    assert cmd.v == pytest.approx((a[0] + 1) * 0.25, abs=1e-9)
+    assert cmd.w == pytest.approx(2 * a[1], abs=1e-9)
+
+
+def test_barn_option_switches_speed_and_hides_pedestrians(weights_file, observation):
+    from navkit.robot import JACKAL
+
+    planner = DRLVOPlanner(weights=str(weights_file()), barn=True)
+    planner.reset(JACKAL, np.array([5.0, 0.0]), seed=0)
+    assert planner.features_.fov == "full" and planner.features_.lookahead == 1.0
+    clear = observation(robot=JACKAL)
+    near = observation(robot=JACKAL, segments=np.array([[1.5, -2.0, 1.5, 2.0]]))  # 1.5 m ahead
+    side = observation(robot=JACKAL, segments=np.array([[-2.0, 1.2, 3.0, 1.2]]))  # beside
+    assert planner.speed_scale(clear) == 2.0
+    assert planner.speed_scale(near) == 0.5
+    assert planner.speed_scale(side) == 2.0  # >= 2.4 m within +-30 deg
+    cmd = planner.act(near)
+    assert cmd.v == pytest.approx((cmd.debug.sample[0] + 1) * 0.25, abs=1e-9)
+    # pedestrian grids are zero and the sub-goal is taken 1 m ahead
+    crowd = observation(robot=JACKAL, pedestrians=np.array([[2.0, 0.5, -1.0, 0.0]]))
+    view = planner._barn_view(crowd)
+    assert len(view.tracks) == 0
+    assert np.hypot(*view.subgoal) == pytest.approx(1.0, abs=0.05)
