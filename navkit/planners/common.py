@@ -117,6 +117,92 @@ def _sector_minima(ranges: np.ndarray, angle_min: float, increment: float, range
     return out
 
 
+def border_points(scan: LaserScan, max_range: float, jump: float,
+                  exclude: np.ndarray | None = None, exclude_radius: float = 0.0) -> np.ndarray:
+    """The nearest point of each border seen in the scan (M, 2) [m], robot frame.
+
+    A *border* is a run of consecutive valid returns whose neighbours differ by at most
+    ``jump`` [m] in position; a gap (an invalid or dropped return, or a jump) starts a new one,
+    and the last run joins the first when the scan covers the full circle and both ends
+    connect. Returns are dropped as in :func:`obstacle_points` (beyond ``max_range``, below
+    ``range_min``, within ``exclude_radius`` of an ``exclude`` position). This is the
+    "nearest point of border B" of the social force model (Helbing & Molnar 1995), one
+    repulsion per wall instead of one per beam.
+    """
+    ex = np.zeros((0, 2)) if exclude is None else np.ascontiguousarray(exclude, dtype=float)
+    full = abs(scan.angle_increment * len(scan.ranges)) >= 2.0 * math.pi - 1e-6
+    return _border_minima(np.ascontiguousarray(scan.ranges, dtype=float),
+                          float(scan.angle_min), float(scan.angle_increment),
+                          float(scan.range_min), float(max_range), float(jump), ex,
+                          float(exclude_radius), full)
+
+
+@njit(cache=True)
+def _border_minima(ranges: np.ndarray, angle_min: float, increment: float, range_min: float,
+                   max_range: float, jump: float, exclude: np.ndarray, exclude_radius: float,
+                   full_circle: bool) -> np.ndarray:
+    n = ranges.shape[0]
+    xs = np.empty(n)
+    ys = np.empty(n)
+    ok = np.zeros(n, dtype=np.bool_)
+    r2 = exclude_radius * exclude_radius
+    for k in range(n):
+        r = ranges[k]
+        if not (r >= range_min and r <= max_range):
+            continue
+        a = angle_min + k * increment
+        x = r * math.cos(a)
+        y = r * math.sin(a)
+        keep = True
+        for t in range(exclude.shape[0]):
+            dx = x - exclude[t, 0]
+            dy = y - exclude[t, 1]
+            if dx * dx + dy * dy <= r2:
+                keep = False
+                break
+        if keep:
+            ok[k] = True
+            xs[k] = x
+            ys[k] = y
+    label = np.full(n, -1, dtype=np.int64)
+    count = 0
+    for k in range(n):
+        if not ok[k]:
+            continue
+        if k > 0 and ok[k - 1] and math.hypot(xs[k] - xs[k - 1], ys[k] - ys[k - 1]) <= jump:
+            label[k] = label[k - 1]
+        else:
+            label[k] = count
+            count += 1
+    if full_circle and count > 1 and ok[0] and ok[n - 1] and \
+            math.hypot(xs[0] - xs[n - 1], ys[0] - ys[n - 1]) <= jump:
+        last = label[n - 1]
+        for k in range(n):
+            if label[k] == last:
+                label[k] = 0
+        count -= 1
+    best = np.full(count + 1, math.inf)
+    pick = np.full(count + 1, -1, dtype=np.int64)
+    for k in range(n):
+        if label[k] >= 0:
+            d = xs[k] * xs[k] + ys[k] * ys[k]
+            if d < best[label[k]]:
+                best[label[k]] = d
+                pick[label[k]] = k
+    m = 0
+    for b in range(count + 1):
+        if pick[b] >= 0:
+            m += 1
+    out = np.empty((m, 2))
+    i = 0
+    for b in range(count + 1):
+        if pick[b] >= 0:
+            out[i, 0] = xs[pick[b]]
+            out[i, 1] = ys[pick[b]]
+            i += 1
+    return out
+
+
 def nearby_tracks(tracks: Tracks, max_range: float, limit: int | None = None) -> np.ndarray:
     """Indices of the tracks within ``max_range`` [m] of the robot, nearest first.
 

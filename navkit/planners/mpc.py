@@ -78,15 +78,13 @@ class _Scene:
 
 def rollout(u: np.ndarray, h: float) -> np.ndarray:
     """States (N, 3) after each control of ``u`` (N, 2) from (0, 0, 0) (midpoint rule)."""
-    x = np.zeros((u.shape[0], 3))
-    px = py = th = 0.0
-    for k in range(u.shape[0]):
-        v, w = u[k]
-        phi = th + 0.5 * h * w
-        px += h * v * math.cos(phi)
-        py += h * v * math.sin(phi)
-        th += h * w
-        x[k] = px, py, th
+    v, w = u[:, 0], u[:, 1]
+    th = np.cumsum(h * w)
+    phi = th - 0.5 * h * w  # the heading before the step plus half its turn
+    x = np.empty((u.shape[0], 3))
+    x[:, 0] = np.cumsum(h * v * np.cos(phi))
+    x[:, 1] = np.cumsum(h * v * np.sin(phi))
+    x[:, 2] = th
     return x
 
 

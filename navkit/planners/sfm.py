@@ -13,8 +13,11 @@ The robot is a pedestrian alpha whose acceleration is the sum of
   weighted by 1 when beta lies within ``view_angle`` of the desired direction and by
   ``behind_weight`` otherwise (the paper's field-of-view factor, stated on the direction of the
   source);
-- a repulsion from each static scan point (the nearest per sector),
-  ``U0 / R exp(-d / R)`` pointing away from it, with d the distance from the robot's rim.
+- a repulsion from each static border, ``U0 / R exp(-d / R)`` pointing away from the border's
+  nearest point, d its distance from the robot's centre (the model's pedestrians are points).
+  The borders are the runs of consecutive scan returns without a gap wider than
+  ``border_jump`` (:func:`navkit.planners.common.border_points`), so that a wall pushes once,
+  as in the model, and not once per beam or sector.
 
 The paper's constants are the defaults. The robot integrates the acceleration over one control
 period from its current velocity, caps the speed at v_max, and the resulting holonomic velocity
@@ -32,8 +35,8 @@ from pydantic import Field
 from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
 from navkit.planners.common import (
     holonomic_to_unicycle,
+    border_points,
     nearby_tracks,
-    obstacle_points,
     preferred_velocity,
     unicycle_rollout,
 )
@@ -81,18 +84,15 @@ def pedestrian_force(positions: np.ndarray, velocities: np.ndarray, desired: np.
 
 
 @njit(cache=True)
-def obstacle_force(points: np.ndarray, rim: float, strength: float, scale: float) -> np.ndarray:
-    """Sum of the exponential repulsions (2,) [m/s^2] of static points (M, 2) [m].
-
-    Distance is measured from the robot's rim (radius ``rim`` [m]); ``strength`` U0 [m^2/s^2],
-    ``scale`` R [m].
-    """
+def obstacle_force(points: np.ndarray, strength: float, scale: float) -> np.ndarray:
+    """Sum of the exponential repulsions (2,) [m/s^2] of static points (M, 2) [m] on a robot
+    at the origin, distances from its centre; ``strength`` U0 [m^2/s^2], ``scale`` R [m]."""
     total = np.zeros(2)
     for j in range(points.shape[0]):
         d = math.hypot(points[j, 0], points[j, 1])
         if d < 1e-9:
             continue
-        mag = strength / scale * math.exp(-(d - rim) / scale)
+        mag = strength / scale * math.exp(-d / scale)
         total[0] -= mag * points[j, 0] / d
         total[1] -= mag * points[j, 1] / d
     return total
@@ -124,9 +124,8 @@ class SocialForcePlanner(Planner, name="sfm",
                                       "this are ignored [m]")
         obstacle_range: float = Field(3.0, gt=0, description="scan returns farther than this "
                                       "are ignored [m]")
-        scan_sectors: int = Field(72, ge=1, le=3600, description="the scan is reduced to its "
-                                  "nearest return in each of this many sectors of the full "
-                                  "circle [-]")
+        border_jump: float = Field(0.3, gt=0, description="consecutive scan returns farther "
+                                   "apart than this belong to different borders [m]")
         track_exclusion: float = Field(0.5, ge=0, description="scan returns within this "
                                        "distance of a tracked pedestrian belong to it, not to "
                                        "a static obstacle [m]")
@@ -141,8 +140,8 @@ class SocialForcePlanner(Planner, name="sfm",
         robot = obs.robot
         idx = nearby_tracks(obs.tracks, p.neighbor_range)
         ped_pos = obs.tracks.positions[idx]
-        static = obstacle_points(obs.scan, p.obstacle_range, p.scan_sectors, exclude=ped_pos,
-                                 exclude_radius=p.track_exclusion)
+        static = border_points(obs.scan, p.obstacle_range, p.border_jump, exclude=ped_pos,
+                               exclude_radius=p.track_exclusion)
         current = np.array([float(obs.twist[0]), 0.0])
         desired = preferred_velocity(obs.subgoal, obs.goal, robot.v_max, p.slowdown_distance)
         heading = math.atan2(float(obs.subgoal[1]), float(obs.subgoal[0]))
@@ -152,7 +151,7 @@ class SocialForcePlanner(Planner, name="sfm",
                                   np.ascontiguousarray(obs.tracks.velocities[idx]), e,
                                   p.pedestrian_strength, p.pedestrian_sigma, p.step_time,
                                   math.cos(p.view_angle), p.behind_weight)
-        force += obstacle_force(static, robot.radius, p.obstacle_strength, p.obstacle_scale)
+        force += obstacle_force(static, p.obstacle_strength, p.obstacle_scale)
         u = current + force * max(float(obs.dt), 1e-3)
         speed = math.hypot(u[0], u[1])
         if speed > robot.v_max:

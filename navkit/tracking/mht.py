@@ -51,6 +51,7 @@ import math
 import numpy as np
 from numba import njit
 from pydantic import Field
+from scipy.stats import chi2
 
 from navkit.sensors.detector import Detections
 from navkit.tracking import kalman
@@ -70,6 +71,18 @@ class MHTConfig(TrackerConfig):
                                                       "are fixed (N-scan pruning) [frames]")
     hypothesis_drop: float = Field(12.0, gt=0, description="global hypotheses scoring this "
                                    "far below the best are dropped [LLR]")
+    occlusion_radius: float = Field(0.3, ge=0, description="body radius of a tracked "
+                                    "person in the tracker's own occlusion model; 0 "
+                                    "disables it [m]")
+    occlusion_rays: int = Field(5, ge=1, le=64, description="sight lines sampled across a "
+                                "track's body by the occlusion model")
+    output_position_std: float = Field(0.0, ge=0, description="x")
+    reid_window: float = Field(8.0, ge=0, description="a confirmed track that leaves the "
+                               "output stays this long a candidate for track-segment "
+                               "association with a new track; 0 disables it [s]")
+    reid_density: float = Field(3e-3, gt=0, description="density of a new target's position "
+                                "against which the continuation of a lost track is weighed "
+                                "[1/m^2]")
 
 
 @njit(cache=True)
@@ -394,6 +407,135 @@ def _successors(items: list[_Alternatives], node: tuple, delta: float) -> list[t
     return out
 
 
+@njit(cache=True)
+def visible_shares(sx: float, sy: float, pos: np.ndarray, tree: np.ndarray,
+                   occ: np.ndarray, occ_tree: np.ndarray, radius: float,
+                   n_rays: int) -> np.ndarray:
+    """Share of ``n_rays`` sight lines from the sensor (sx, sy) to each track (L, 2) that
+    no other track's body blocks.
+
+    The occluders ``occ`` (N, 2) are discs of ``radius`` [m] at the predicted positions of
+    the confirmed tracks of the best hypothesis; an occluder of the same tree
+    (``occ_tree == tree``) is the target itself and is skipped. The sight lines end on the
+    target's chord across its body, perpendicular to the line of sight, at offsets spread
+    over +-0.9 ``radius``. Returns (L,) values in [0, 1].
+    """
+    n_l = pos.shape[0]
+    n_o = occ.shape[0]
+    out = np.ones(n_l)
+    r2 = radius * radius
+    for i in range(n_l):
+        tx = pos[i, 0]
+        ty = pos[i, 1]
+        dx = tx - sx
+        dy = ty - sy
+        d = math.hypot(dx, dy)
+        if d == 0.0:
+            continue
+        # Occluders that can block any sight line: nearer than the target and within the
+        # angular reach of the two bodies.
+        cand = np.empty(n_o, dtype=np.int64)
+        n_c = 0
+        for j in range(n_o):
+            if occ_tree[j] == tree[i]:
+                continue
+            ox = occ[j, 0] - sx
+            oy = occ[j, 1] - sy
+            # Two bodies do not overlap: a track closer than 2 radii is the same person
+            # (a competing track of it), not an occluder.
+            if (ox - dx) ** 2 + (oy - dy) ** 2 < 4.0 * r2:
+                continue
+            along = (ox * dx + oy * dy) / d
+            if along <= 0.0 or along >= d + radius:
+                continue
+            across = abs(ox * dy - oy * dx) / d
+            if across < 2.0 * radius * (1.0 + along / d):
+                cand[n_c] = j
+                n_c += 1
+        if n_c == 0:
+            continue
+        nx = -dy / d
+        ny = dx / d
+        seen = 0
+        for k in range(n_rays):
+            off = 0.0 if n_rays == 1 else 0.9 * radius * (2.0 * k / (n_rays - 1) - 1.0)
+            ex = tx + off * nx - sx
+            ey = ty + off * ny - sy
+            ee = ex * ex + ey * ey
+            blocked = False
+            for c in range(n_c):
+                j = cand[c]
+                ox = occ[j, 0] - sx
+                oy = occ[j, 1] - sy
+                u = (ox * ex + oy * ey) / ee
+                u = min(max(u, 0.0), 1.0)
+                qx = ox - u * ex
+                qy = oy - u * ey
+                if qx * qx + qy * qy < r2:
+                    blocked = True
+                    break
+            if not blocked:
+                seen += 1
+        out[i] = seen / n_rays
+    return out
+
+
+def _gaussian_loglik(d: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Squared Mahalanobis distances and Gaussian log-densities of ``d`` (..., n) under
+    covariances ``S`` (..., n, n)."""
+    n = d.shape[-1]
+    L = np.linalg.cholesky(S)
+    y = np.linalg.solve(L, d[..., None])[..., 0]
+    d2 = (y * y).sum(axis=-1)
+    logdet = 2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(axis=-1)
+    return d2, -0.5 * (d2 + logdet + n * kalman.LOG_2PI)
+
+
+def segment_association(new_x: np.ndarray, new_P: np.ndarray, lost_x: np.ndarray,
+                        lost_P: np.ndarray, lost_dt: np.ndarray, accel_var: float,
+                        gate: float, log_density: float,
+                        speed_var: float) -> tuple[np.ndarray, np.ndarray]:
+    """Track-segment association: which new tracks continue which lost ones.
+
+    After Yeom, Kirubarajan & Bar-Shalom, "Track segment association, fine-step IMM and
+    initialization with Doppler for improved track performance", IEEE Trans. AES 40(1),
+    2004: a lost (terminated) track segment is predicted over the time it has been gone,
+    ``lost_dt`` (K,) [s], with the constant-velocity model, and tested against each young
+    track with the track-to-track statistic of the difference of the two (independent)
+    estimates, ``d = x_new - x_lost``, ``S = P_new + P_lost`` (Bar-Shalom, Li & Kirubarajan
+    2001, sec. 10.3; chi-square gate ``gate`` on 4 degrees of freedom). A pair's score is the
+    log-likelihood ratio of "continuation" against "a new target": ``log N(d; 0, S)`` minus
+    the log-density of a new target at the young track's state, position uniform with
+    density ``exp(log_density)`` [1/m^2] and velocity from the birth prior
+    ``N(0, speed_var I)``. The assignment of young to lost tracks maximising the summed
+    positive scores is solved as a linear assignment problem. Returns the matched rows
+    of ``new_x`` (N, 4) and of ``lost_x`` (K, 4).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    n, k = new_x.shape[0], lost_x.shape[0]
+    if n == 0 or k == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    xp = np.empty((k, 4))
+    Pp = np.empty((k, 4, 4))
+    for j in range(k):
+        a, b = kalman.predict(lost_x[j : j + 1], lost_P[j : j + 1], float(lost_dt[j]),
+                              accel_var)
+        xp[j], Pp[j] = a[0], b[0]
+    d = new_x[:, None, :] - xp[None, :, :]
+    S = new_P[:, None, :, :] + Pp[None, :, :, :]
+    d2, ll = _gaussian_loglik(d, S)
+    _, v_ll = _gaussian_loglik(new_x[:, 2:], new_P[:, 2:, 2:] + speed_var * np.eye(2))
+    score = ll - log_density - v_ll[:, None]
+    ok = (d2 <= gate) & (score > 0.0)
+    if not ok.any():
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    cost = np.where(ok, -score, 0.0)
+    r, c = linear_sum_assignment(cost)
+    m = ok[r, c]
+    return r[m].astype(np.int64), c[m].astype(np.int64)
+
+
 class _Leaves:
     """Every track hypothesis (leaf) of every tree, packed into two tables so that gathering,
     extending and compacting leaves take a few array operations.
@@ -460,6 +602,15 @@ class MHTTracker(Tracker):
         self._hyp_score = np.zeros(1)
         self._time: float | None = None
         self._next_tree = 0
+        # Output identities (track-segment association, see _output_ids): display id per
+        # tree, the trees shown last frame, and the lost tracks (display id -> last state,
+        # covariance, time, tree).
+        self._display: dict[int, int] = {}
+        self._shown: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
+        self._lost: dict[int, tuple[np.ndarray, np.ndarray, float, int]] = {}
+        self._superseded: set[int] = set()
+        gate = float(chi2.ppf(self.config.gate_probability, df=4))
+        self._reid_gate = gate
 
     # Introspection (tests, diagnostics).
     @property
@@ -487,7 +638,7 @@ class MHTTracker(Tracker):
         self._time = now
         m = len(det)
         x, P = kalman.predict(self._leaves.x, self._leaves.P, dt, cfg.accel_var)
-        miss = sc.miss(sc.detection_probability(det, x[:, :2]))
+        miss = sc.miss(self._detection_probability(det, x))
         _, ll = kalman.gate(x, P, det.positions, det.covariances, sc.gate_threshold)
         hit = sc.hit(ll)
         gain = hit - miss[:, None] - sc.birth
@@ -501,8 +652,103 @@ class MHTTracker(Tracker):
 
         best = self._hyps[int(np.argmax(self._hyp_score))]
         out = self._leaves.take(best[self._leaves.confirmed[best]])
-        return make_tracks(out.tree, out.x, out.P, t - out.f[:, _Leaves.BORN], t - now,
+        if cfg.output_position_std > 0:
+            Pl = out.P
+            out = out.take(np.flatnonzero(np.maximum(Pl[:, 0, 0], Pl[:, 1, 1])
+                                          <= cfg.output_position_std ** 2))
+        ids = self._output_ids(out, now) if cfg.reid_window > 0 else out.tree
+        return make_tracks(ids, out.x, out.P, t - out.f[:, _Leaves.BORN], t - now,
                            cfg.accel_var)
+
+    def _output_ids(self, out: _Leaves, now: float) -> np.ndarray:
+        """Display ids of the output tracks, keeping identities across gaps.
+
+        A tree keeps its display id while it is shown; one that has been shown and leaves
+        the output (deleted, or no longer confirmed in the best hypothesis) becomes a lost
+        track for ``reid_window`` seconds. A tree shown for the first time is matched
+        against the lost tracks by :func:`segment_association` and continues the identity
+        of the one it matches; otherwise its display id is its tree id.
+        """
+        cfg = self.config
+        trees = out.tree.tolist()
+        ids = np.empty(len(trees), dtype=np.int64)
+        fresh = []
+        for r, tree in enumerate(trees):
+            d = self._display.get(tree)
+            if d is None:
+                fresh.append(r)
+            else:
+                ids[r] = d
+                self._lost.pop(d, None)
+        shown = set(ids[[r for r in range(len(trees)) if r not in set(fresh)]].tolist())
+        for d, (tree, x, P) in self._shown.items():
+            if d not in shown and self._display.get(tree) == d:
+                self._lost[d] = (x, P, now, tree)
+        for d in [d for d, v in self._lost.items() if now - v[2] > cfg.reid_window]:
+            del self._lost[d]
+        if fresh:
+            fr = np.array(fresh)
+            lost = list(self._lost.items())
+            rows, cols = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+            if lost:
+                lx = np.array([v[0] for _, v in lost])
+                lP = np.array([v[1] for _, v in lost])
+                ldt = np.array([now - v[2] for _, v in lost])
+                rows, cols = segment_association(
+                    out.x[fr], out.P[fr], lx, lP, ldt, cfg.accel_var, self._reid_gate,
+                    math.log(cfg.reid_density), cfg.init_speed_std ** 2)
+            matched = dict(zip(rows.tolist(), cols.tolist(), strict=True))
+            for i, r in enumerate(fresh):
+                tree = trees[r]
+                if i in matched:
+                    d, (_, _, _, old_tree) = lost[matched[i]]
+                    del self._lost[d]
+                    self._superseded.add(old_tree)
+                    self._display.pop(old_tree, None)
+                elif tree in self._superseded:
+                    d = self._next_tree
+                    self._next_tree += 1
+                else:
+                    d = tree
+                self._display[tree] = d
+                ids[r] = d
+        self._shown = {int(d): (trees[r], out.x[r].copy(), out.P[r].copy())
+                       for r, d in enumerate(ids.tolist())}
+        if len(self._display) > 4 * len(self._leaves) + 64:
+            alive = set(self._leaves.tree.tolist())
+            keep = alive | {v[3] for v in self._lost.values()}
+            self._display = {k: v for k, v in self._display.items() if k in keep}
+            self._superseded &= alive
+        return ids
+
+    def _detection_probability(self, det: Detections, x: np.ndarray) -> np.ndarray:
+        """P_D (L,) of every predicted leaf: ``p_detect`` inside the sensor footprint, 0
+        outside, times the share of the leaf's body that the other tracks leave visible.
+
+        A state-dependent detection probability, so that a miss of a target hidden behind
+        another one carries no evidence against it (the "negative information" of occluded
+        targets: Koch, "On negative information in tracking and sensor data fusion", FUSION
+        2004; Wyffels & Campbell, "Negative information for occlusion reasoning in dynamic
+        extended multiobject tracking", IEEE T-RO 31(2), 2015). The occluders are the
+        confirmed tracks of the best hypothesis of the previous frame, predicted to now; the
+        tracker knows no map, so walls are not modelled.
+        """
+        cfg = self.config
+        pd = self.scorer.detection_probability(det, x[:, :2])
+        if cfg.occlusion_radius <= 0.0 or x.shape[0] < 2:
+            return pd
+        best = self._hyps[int(np.argmax(self._hyp_score))]
+        occ = best[self._leaves.confirmed[best]]
+        if occ.size == 0:
+            return pd
+        inside = np.flatnonzero(pd > 0.0)
+        tree = self._leaves.tree
+        share = visible_shares(float(det.sensor_pose[0]), float(det.sensor_pose[1]),
+                               np.ascontiguousarray(x[inside, :2]), tree[inside],
+                               np.ascontiguousarray(x[occ, :2]), tree[occ],
+                               cfg.occlusion_radius, cfg.occlusion_rays)
+        pd[inside] *= share
+        return pd
 
     def _best_children(self, gain: np.ndarray, gated: np.ndarray, miss: np.ndarray,
                        m: int) -> list[tuple[float, int, np.ndarray]]:

@@ -110,8 +110,8 @@ def test_social_forces_point_away_from_their_sources() -> None:
     away = pedestrian_force(np.array([[2.0, 0.0]]), np.array([[1.0, 0.0]]),
                             np.array([1.0, 0.0]), 2.1, 0.3, 2.0, -0.17, 0.5)
     assert towards[0] < away[0] < 0
-    wall = obstacle_force(np.array([[0.0, 0.6]]), 0.3, 10.0, 0.2)
-    assert wall[1] == pytest.approx(-10.0 / 0.2 * math.exp(-0.3 / 0.2)) and wall[0] == 0.0
+    wall = obstacle_force(np.array([[0.0, 0.6]]), 10.0, 0.2)
+    assert wall[1] == pytest.approx(-10.0 / 0.2 * math.exp(-0.6 / 0.2)) and wall[0] == 0.0
 
 
 def test_social_force_planner_steers_around_a_pedestrian() -> None:
@@ -121,3 +121,21 @@ def test_social_force_planner_steers_around_a_pedestrian() -> None:
                                 pedestrians=np.array([[1.0, 0.1, 0.0, 0.0]]))
     cmd = planner.act(obs)
     assert cmd.w < 0.0  # pushed to the right, away from the pedestrian on the left
+
+
+def test_border_points_give_one_point_per_wall() -> None:
+    from navkit.planners.common import border_points
+
+    # two walls: y = 1 (left) and a pillar ahead; the scan covers the full circle
+    obs = synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0),
+                                segments=np.array([[-2.0, 1.0, 2.0, 1.0]]),
+                                circles=np.array([[2.0, -0.5, 0.2]]))
+    pts = border_points(obs.scan, 3.0, 0.3)
+    assert len(pts) == 2
+    wall = pts[np.argmax(pts[:, 1])]
+    assert wall == pytest.approx([0.0, 1.0], abs=0.02)  # the wall's nearest point
+    pillar = pts[np.argmin(pts[:, 1])]
+    assert np.hypot(pillar[0] - 2.0, pillar[1] + 0.5) == pytest.approx(0.2, abs=0.03)
+    # a track's returns are not a border
+    assert len(border_points(obs.scan, 3.0, 0.3, exclude=np.array([[2.0, -0.5]]),
+                             exclude_radius=0.5)) == 1
