@@ -34,8 +34,8 @@ from pydantic import Field
 
 from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
 from navkit.planners.common import (
-    holonomic_to_unicycle,
     border_points,
+    holonomic_to_unicycle,
     nearby_tracks,
     preferred_velocity,
     unicycle_rollout,
