@@ -1,11 +1,18 @@
-"""BARN-style worlds: generate one, read its difficulty, map it from scans, score runs.
+"""BARN-style worlds: generate one, read its difficulty, map it from scans, score runs, and
+run the benchmark on two worlds.
 
 Run from anywhere: ``python docs/examples/barn_world.py``.
 """
 
+import tempfile
+
 import numpy as np
 
 from navkit.eval.barn_score import BarnRun, run_score, score_runs
+from navkit.eval.barn_suite import barn_protocol, barn_rows, split_worlds
+from navkit.eval.executors import make_executor
+from navkit.eval.runner import evaluate, prepare
+from navkit.eval.store import Store
 from navkit.sim.engine import Simulation
 from navkit.world.barn import barn_names, barn_world
 from navkit.world.catalog import load_world
@@ -38,3 +45,13 @@ runs = [BarnRun(world.name, True, 3.0 * t_opt, t_opt),  # fast: 1/4
 assert np.isclose(run_score(True, 6.0 * t_opt, t_opt), 1 / 6)
 summary = score_runs(runs).overall
 print(f"score {summary.mean:.4f} [{summary.low:.4f}, {summary.high:.4f}] over {summary.runs} runs")
+
+# 4. The benchmark under the evaluation protocol (what `navkit eval --world barn` runs), here
+#    on two test worlds with one run each, stored in a temporary results store.
+worlds = split_worlds("test")[:2]
+configs = [prepare("dwa", w, perception="ground-truth", protocol=barn_protocol())
+           for w in worlds]
+with tempfile.TemporaryDirectory() as tmp, Store(tmp) as store:
+    report = evaluate(store, configs, trials=1, executor=make_executor(1, None))
+    row = barn_rows(store, report.run_ids)[0]
+print(f"dwa on {worlds}: score {row['barn_score']:.4f}, success {row['success_rate']:.2f}")

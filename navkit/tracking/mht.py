@@ -71,12 +71,6 @@ class MHTConfig(TrackerConfig):
                                                       "are fixed (N-scan pruning) [frames]")
     hypothesis_drop: float = Field(12.0, gt=0, description="global hypotheses scoring this "
                                    "far below the best are dropped [LLR]")
-    occlusion_radius: float = Field(0.3, ge=0, description="body radius of a tracked "
-                                    "person in the tracker's own occlusion model; 0 "
-                                    "disables it [m]")
-    occlusion_rays: int = Field(5, ge=1, le=64, description="sight lines sampled across a "
-                                "track's body by the occlusion model")
-    output_position_std: float = Field(0.0, ge=0, description="x")
     reid_window: float = Field(8.0, ge=0, description="a confirmed track that leaves the "
                                "output stays this long a candidate for track-segment "
                                "association with a new track; 0 disables it [s]")
@@ -407,79 +401,6 @@ def _successors(items: list[_Alternatives], node: tuple, delta: float) -> list[t
     return out
 
 
-@njit(cache=True)
-def visible_shares(sx: float, sy: float, pos: np.ndarray, tree: np.ndarray,
-                   occ: np.ndarray, occ_tree: np.ndarray, radius: float,
-                   n_rays: int) -> np.ndarray:
-    """Share of ``n_rays`` sight lines from the sensor (sx, sy) to each track (L, 2) that
-    no other track's body blocks.
-
-    The occluders ``occ`` (N, 2) are discs of ``radius`` [m] at the predicted positions of
-    the confirmed tracks of the best hypothesis; an occluder of the same tree
-    (``occ_tree == tree``) is the target itself and is skipped. The sight lines end on the
-    target's chord across its body, perpendicular to the line of sight, at offsets spread
-    over +-0.9 ``radius``. Returns (L,) values in [0, 1].
-    """
-    n_l = pos.shape[0]
-    n_o = occ.shape[0]
-    out = np.ones(n_l)
-    r2 = radius * radius
-    for i in range(n_l):
-        tx = pos[i, 0]
-        ty = pos[i, 1]
-        dx = tx - sx
-        dy = ty - sy
-        d = math.hypot(dx, dy)
-        if d == 0.0:
-            continue
-        # Occluders that can block any sight line: nearer than the target and within the
-        # angular reach of the two bodies.
-        cand = np.empty(n_o, dtype=np.int64)
-        n_c = 0
-        for j in range(n_o):
-            if occ_tree[j] == tree[i]:
-                continue
-            ox = occ[j, 0] - sx
-            oy = occ[j, 1] - sy
-            # Two bodies do not overlap: a track closer than 2 radii is the same person
-            # (a competing track of it), not an occluder.
-            if (ox - dx) ** 2 + (oy - dy) ** 2 < 4.0 * r2:
-                continue
-            along = (ox * dx + oy * dy) / d
-            if along <= 0.0 or along >= d + radius:
-                continue
-            across = abs(ox * dy - oy * dx) / d
-            if across < 2.0 * radius * (1.0 + along / d):
-                cand[n_c] = j
-                n_c += 1
-        if n_c == 0:
-            continue
-        nx = -dy / d
-        ny = dx / d
-        seen = 0
-        for k in range(n_rays):
-            off = 0.0 if n_rays == 1 else 0.9 * radius * (2.0 * k / (n_rays - 1) - 1.0)
-            ex = tx + off * nx - sx
-            ey = ty + off * ny - sy
-            ee = ex * ex + ey * ey
-            blocked = False
-            for c in range(n_c):
-                j = cand[c]
-                ox = occ[j, 0] - sx
-                oy = occ[j, 1] - sy
-                u = (ox * ex + oy * ey) / ee
-                u = min(max(u, 0.0), 1.0)
-                qx = ox - u * ex
-                qy = oy - u * ey
-                if qx * qx + qy * qy < r2:
-                    blocked = True
-                    break
-            if not blocked:
-                seen += 1
-        out[i] = seen / n_rays
-    return out
-
-
 def _gaussian_loglik(d: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Squared Mahalanobis distances and Gaussian log-densities of ``d`` (..., n) under
     covariances ``S`` (..., n, n)."""
@@ -638,7 +559,7 @@ class MHTTracker(Tracker):
         self._time = now
         m = len(det)
         x, P = kalman.predict(self._leaves.x, self._leaves.P, dt, cfg.accel_var)
-        miss = sc.miss(self._detection_probability(det, x))
+        miss = sc.miss(sc.detection_probability(det, x[:, :2]))
         _, ll = kalman.gate(x, P, det.positions, det.covariances, sc.gate_threshold)
         hit = sc.hit(ll)
         gain = hit - miss[:, None] - sc.birth
@@ -652,10 +573,6 @@ class MHTTracker(Tracker):
 
         best = self._hyps[int(np.argmax(self._hyp_score))]
         out = self._leaves.take(best[self._leaves.confirmed[best]])
-        if cfg.output_position_std > 0:
-            Pl = out.P
-            out = out.take(np.flatnonzero(np.maximum(Pl[:, 0, 0], Pl[:, 1, 1])
-                                          <= cfg.output_position_std ** 2))
         ids = self._output_ids(out, now) if cfg.reid_window > 0 else out.tree
         return make_tracks(ids, out.x, out.P, t - out.f[:, _Leaves.BORN], t - now,
                            cfg.accel_var)
@@ -720,35 +637,6 @@ class MHTTracker(Tracker):
             self._display = {k: v for k, v in self._display.items() if k in keep}
             self._superseded &= alive
         return ids
-
-    def _detection_probability(self, det: Detections, x: np.ndarray) -> np.ndarray:
-        """P_D (L,) of every predicted leaf: ``p_detect`` inside the sensor footprint, 0
-        outside, times the share of the leaf's body that the other tracks leave visible.
-
-        A state-dependent detection probability, so that a miss of a target hidden behind
-        another one carries no evidence against it (the "negative information" of occluded
-        targets: Koch, "On negative information in tracking and sensor data fusion", FUSION
-        2004; Wyffels & Campbell, "Negative information for occlusion reasoning in dynamic
-        extended multiobject tracking", IEEE T-RO 31(2), 2015). The occluders are the
-        confirmed tracks of the best hypothesis of the previous frame, predicted to now; the
-        tracker knows no map, so walls are not modelled.
-        """
-        cfg = self.config
-        pd = self.scorer.detection_probability(det, x[:, :2])
-        if cfg.occlusion_radius <= 0.0 or x.shape[0] < 2:
-            return pd
-        best = self._hyps[int(np.argmax(self._hyp_score))]
-        occ = best[self._leaves.confirmed[best]]
-        if occ.size == 0:
-            return pd
-        inside = np.flatnonzero(pd > 0.0)
-        tree = self._leaves.tree
-        share = visible_shares(float(det.sensor_pose[0]), float(det.sensor_pose[1]),
-                               np.ascontiguousarray(x[inside, :2]), tree[inside],
-                               np.ascontiguousarray(x[occ, :2]), tree[occ],
-                               cfg.occlusion_radius, cfg.occlusion_rays)
-        pd[inside] *= share
-        return pd
 
     def _best_children(self, gain: np.ndarray, gated: np.ndarray, miss: np.ndarray,
                        m: int) -> list[tuple[float, int, np.ndarray]]:
