@@ -609,6 +609,9 @@ def reproduce_cmd(
     quick: bool = typer.Option(False, "--quick", help="1 trial x 5 goals per configuration"),
     planner: list[str] = typer.Option([], "--planner", "-p",
                                       help="planners (default: every available one)"),
+    table: list[str] = typer.Option([], "--table", help="only these tables: densities, "
+                                    "environments25, environments35 (repeatable; default: "
+                                    "all)"),
     out: Path = typer.Option(Path("navkit-reproduce"), "--out", help="report folder"),
     workers: int = typer.Option(1, "--workers", "-j", min=1),
     scheduler: str | None = typer.Option(None, "--scheduler"),
@@ -629,14 +632,14 @@ def reproduce_cmd(
     proto = _protocol()
     prepared = [_guard(lambda w=world, n=n, p=name: prepare(p, w, n, perception, goals, seed,
                                                              (), proto, names))
-                for name in names for world, n in configurations()]
+                for name in names for world, n in _guard(lambda: configurations(table))]
     st = _open_store(store)
     with st:
         tic = time.perf_counter()
         report = _run_configs(prepared, trials, st, workers, scheduler, progress,
                               "reproduce-quick" if quick else "reproduce")
         files = _guard(lambda: write_report(st, report.run_ids, out, quick=quick,
-                                            wall_s=time.perf_counter() - tic))
+                                            wall_s=time.perf_counter() - tic, tables=table))
     _note(f"wrote {out}/ ({', '.join(files)}); {report.trials_run} trials computed, "
           f"{report.trials_skipped} reused, {time.perf_counter() - tic:.1f} s")
 

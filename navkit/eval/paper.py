@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Sequence
 from typing import Any
 
 _CSV = """\
@@ -150,11 +151,16 @@ def paper_rows() -> list[dict[str, Any]]:
     return out
 
 
-def paper_configurations() -> list[tuple[str, int]]:
-    """Every distinct (world, pedestrians) of Tables II-IV, in table order."""
+def paper_configurations(tables: Sequence[str] | None = None) -> list[tuple[str, int]]:
+    """Every distinct (world, pedestrians) of Tables II-IV (or of the named ``tables``, keys
+    of :data:`TABLES`), in table order. An unknown table name raises ValueError."""
+    names = list(TABLES) if not tables else list(tables)
+    for t in names:
+        if t not in TABLES:
+            raise ValueError(f"unknown table {t!r}; choose from {', '.join(TABLES)}")
     seen: list[tuple[str, int]] = []
-    for _, cfgs in TABLES.values():
-        for c in cfgs:
+    for t in names:
+        for c in TABLES[t][1]:
             if c not in seen:
                 seen.append(c)
     return seen

@@ -21,9 +21,9 @@ LABELS = {"success_rate": "success rate", "avg_time_s": "average time [s]",
           "avg_length_m": "average length [m]", "avg_speed_mps": "average speed [m/s]"}
 
 
-def configurations() -> list[tuple[str, int]]:
-    """The (world, pedestrians) pairs of Tables II-IV, each once."""
-    return paper_configurations()
+def configurations(tables: Sequence[str] | None = None) -> list[tuple[str, int]]:
+    """The (world, pedestrians) pairs of Tables II-IV (or of ``tables``), each once."""
+    return paper_configurations(tables)
 
 
 def available_planner_names() -> list[str]:
@@ -82,8 +82,10 @@ def comparison_table(ours: Sequence[dict[str, Any]], table: str) -> str:
 
 
 def write_report(store: Any, run_ids: Sequence[str], out: Path, quick: bool = False,
-                 wall_s: float | None = None) -> list[str]:
-    """Write the report folder; returns the file names written."""
+                 wall_s: float | None = None, tables: Sequence[str] | None = None
+                 ) -> list[str]:
+    """Write the report folder (every table, or ``tables``); returns the file names
+    written."""
     from navkit.eval.runner import summarize
     from navkit.eval.store import navkit_version
     from navkit.report.histograms import histogram_series, save_histograms
@@ -119,7 +121,8 @@ def write_report(store: Any, run_ids: Sequence[str], out: Path, quick: bool = Fa
         + ", ".join(f"{k} = `{v}`" for k, v in METHOD_NAMES.items()) + ".", "",
     ]
     for table, (title, _) in TABLES.items():
-        lines += [f"## {title}", "", comparison_table(rows, table)]
+        if not tables or table in tables:
+            lines += [f"## {title}", "", comparison_table(rows, table)]
     if "fig6_histograms.png" in files:
         lines += ["## Fig. 6: velocity histograms (lobby, 35 pedestrians)", "",
                   "![histograms](fig6_histograms.png)", ""]
