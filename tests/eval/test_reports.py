@@ -96,6 +96,10 @@ def test_paper_data_and_comparison_table():
     assert dwa["success_rate"] == 0.82 and dwa["avg_time_s"] == 14.18
     assert next(r for r in rows if r["method"] == "CNN")["success_rate"] is None
     assert len(paper_configurations()) == 14
+    some = paper_configurations(["densities", "environments25"])
+    assert len(some) == 10 and some[:6] == [("lobby", n) for n in (5, 15, 25, 35, 45, 55)]
+    with pytest.raises(ValueError, match="unknown table 'table2'"):
+        paper_configurations(["table2"])
     md = comparison_table([dict(ROWS[0])], "densities")
     assert "| dwa (navkit) | DWA (paper) |" in md.splitlines()[0]
     assert "| lobby | 5 | success rate | 0.90 [0.80, 0.95] | 0.93 |" in md
