@@ -3,7 +3,9 @@
 Rows (printed, never asserted; measured in one run on this machine):
 
 - ``compact`` inference, batch 1, one torch thread, batch norms folded (as the planner runs);
-- ``paper`` inference, batch 1, two torch threads;
+- ``paper`` inference, batch 1, two torch threads, in float32 and in bfloat16 (autocast with
+  channels-last weights, the planners' ``precision="bfloat16"``: AMX / AVX512-BF16 kernels
+  where the CPU has them);
 - the full planner decision (features from an Observation + compact network), one thread;
 - training-environment steps per second, DRL-VO observation and reward included, with a
   random policy: one process, and ``workers`` processes in a SubprocVecEnv (all cores).
@@ -59,7 +61,8 @@ def _matmul_s(flops: float, repeats: int) -> float:
     return _time(lambda: a @ a, repeats) * flops / (2.0 * n ** 3)
 
 
-def bench_inference(network: str, threads: int, repeats: int = 50) -> dict[str, Any]:
+def bench_inference(network: str, threads: int, repeats: int = 50,
+                    precision: str = "float32") -> dict[str, Any]:
     import copy
 
     import torch
@@ -68,17 +71,20 @@ def bench_inference(network: str, threads: int, repeats: int = 50) -> dict[str, 
 
     old = torch.get_num_threads()
     torch.set_num_threads(threads)
+    bf16 = precision == "bfloat16"
     try:
         model = fuse_batchnorm(copy.deepcopy(ActorCritic(network).eval()))
         flops = _flops(model)
+        if bf16:
+            model = model.to(memory_format=torch.channels_last)
         x = torch.zeros(1, 19202)
-        with torch.no_grad():
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             s = _time(lambda: model(x), repeats)
         base = _matmul_s(flops, repeats)
     finally:
         torch.set_num_threads(old)
     target = 3.0 if network == "compact" else 25.0
-    return {"what": f"{network} inference", "threads": threads, "batch": 1,
+    return {"what": f"{network} inference ({precision})", "threads": threads, "batch": 1,
             "params": count_parameters(ActorCritic(network)),
             "mflop": round(flops / 1e6, 1), "ms": round(s * 1e3, 3),
             "target_ms": target, "meets_target": bool(s * 1e3 <= target),
@@ -147,8 +153,9 @@ def bench_env(steps: int = 2000, workers: int = 1, peds: int = 34) -> dict[str, 
 
 def bench_learned(repeats: int = 50, env_steps: int = 2000, workers: int = 2) -> list[dict]:
     """Every row of ``navkit bench learned``."""
-    rows = [bench_inference("compact", 1, repeats), bench_inference("paper", 2,
-                                                                      max(3, repeats // 10)),
+    slow = max(3, repeats // 10)
+    rows = [bench_inference("compact", 1, repeats), bench_inference("paper", 2, slow),
+            bench_inference("paper", 2, slow, "bfloat16"),
             bench_planner_decision(repeats), bench_env(env_steps, 1)]
     if workers > 1:
         rows.append(bench_env(env_steps, workers))

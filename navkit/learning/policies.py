@@ -209,9 +209,13 @@ class LearnedParams(PlannerParams):
                                 "(process-wide); None leaves torch's setting [-]")
     fuse: bool = Field(True, description="fold batch norms into convolutions for faster "
                        "inference (same outputs up to rounding) [-]")
+    precision: Literal["float32", "bfloat16"] = Field(
+        "float32", description="bfloat16: run convolutions and linear layers in bfloat16 "
+        "(torch autocast, channels-last weights; oneDNN uses AMX / AVX512-BF16 where the CPU "
+        "has them), actions differ from float32 by about 1e-3 [-]")
 
 
-_CACHE: dict[tuple[str, str, str], tuple[Any, FeatureConfig, dict[str, Any]]] = {}
+_CACHE: dict[tuple[str, str, str, str], tuple[Any, FeatureConfig, dict[str, Any]]] = {}
 
 
 class _LearnedPlanner(Planner):
@@ -234,7 +238,7 @@ class _LearnedPlanner(Planner):
                 f"'compact' network only; train the {p.network!r} one with `navkit train "
                 f"{self.kind} --network {p.network}` and pass -P weights=FILE")
         key = (str(path.resolve()), p.network, str(path.stat().st_mtime_ns)
-               if path.exists() else "")
+               if path.exists() else "", f"{p.fuse}-{p.precision}")
         if key not in _CACHE:
             model, feats, info = load_policy(path, network=p.network)
             if p.fuse:
@@ -243,6 +247,10 @@ class _LearnedPlanner(Planner):
                 from navkit.learning.networks import fuse_batchnorm
 
                 model = fuse_batchnorm(copy.deepcopy(model))
+            if p.precision == "bfloat16":
+                import torch
+
+                model = copy.deepcopy(model).to(memory_format=torch.channels_last)
             _CACHE[key] = (model, feats, info)
         return _CACHE[key]
 
@@ -266,9 +274,10 @@ class _LearnedPlanner(Planner):
         if self.params.barn:
             obs = self._barn_view(obs)
         flat = drlvo_features(obs, self.features_).flat()
-        with torch.no_grad():
-            mean = self.model_(torch.from_numpy(flat)[None])[0].numpy().astype(float)
-            std = np.exp(self.model_.log_std.detach().numpy().astype(float))
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16,
+                                             enabled=self.params.precision == "bfloat16"):
+            mean = self.model_(torch.from_numpy(flat)[None])[0].float().numpy().astype(float)
+        std = np.exp(self.model_.log_std.detach().float().numpy().astype(float))
         a = mean + std * self.rng_.standard_normal(2) if self.params.sample else mean
         return np.clip(np.nan_to_num(a), -1.0, 1.0)
 

@@ -51,6 +51,7 @@ import math
 import numpy as np
 from numba import njit
 from pydantic import Field
+from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
 from navkit.sensors.detector import Detections
@@ -432,8 +433,6 @@ def segment_association(new_x: np.ndarray, new_P: np.ndarray, lost_x: np.ndarray
     positive scores is solved as a linear assignment problem. Returns the matched rows
     of ``new_x`` (N, 4) and of ``lost_x`` (K, 4).
     """
-    from scipy.optimize import linear_sum_assignment
-
     n, k = new_x.shape[0], lost_x.shape[0]
     if n == 0 or k == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
@@ -524,14 +523,13 @@ class MHTTracker(Tracker):
         self._time: float | None = None
         self._next_tree = 0
         # Output identities (track-segment association, see _output_ids): display id per
-        # tree, the trees shown last frame, and the lost tracks (display id -> last state,
-        # covariance, time, tree).
+        # tree; what was shown last frame (display id -> tree, state, covariance, time);
+        # the lost segments (display id -> state, covariance, time [s], tree).
         self._display: dict[int, int] = {}
-        self._shown: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
+        self._shown: dict[int, tuple[int, np.ndarray, np.ndarray, float]] = {}
         self._lost: dict[int, tuple[np.ndarray, np.ndarray, float, int]] = {}
-        self._superseded: set[int] = set()
-        gate = float(chi2.ppf(self.config.gate_probability, df=4))
-        self._reid_gate = gate
+        self._superseded: set[int] = set()  # trees whose display id another tree continues
+        self._reid_gate = float(chi2.ppf(self.config.gate_probability, df=4))
 
     # Introspection (tests, diagnostics).
     @property
@@ -578,17 +576,19 @@ class MHTTracker(Tracker):
                            cfg.accel_var)
 
     def _output_ids(self, out: _Leaves, now: float) -> np.ndarray:
-        """Display ids of the output tracks, keeping identities across gaps.
+        """Display ids of the output tracks ``out`` at time ``now`` [s], kept across gaps.
 
-        A tree keeps its display id while it is shown; one that has been shown and leaves
-        the output (deleted, or no longer confirmed in the best hypothesis) becomes a lost
-        track for ``reid_window`` seconds. A tree shown for the first time is matched
-        against the lost tracks by :func:`segment_association` and continues the identity
-        of the one it matches; otherwise its display id is its tree id.
+        A tree keeps its display id while it is shown. When a shown track leaves the output
+        (deleted, or no longer a confirmed track of the best hypothesis) its last state
+        becomes a lost track segment for ``reid_window`` seconds, unless its tree comes
+        back first (it then keeps its id). A tree shown for the first time is matched
+        against the lost segments by :func:`segment_association`: a match continues the
+        lost identity (the lost segment's tree, if it ever returns, gets a new one); a tree
+        that matches nothing is shown under its own tree id.
         """
         cfg = self.config
         trees = out.tree.tolist()
-        ids = np.empty(len(trees), dtype=np.int64)
+        ids = np.full(len(trees), -1, dtype=np.int64)
         fresh = []
         for r, tree in enumerate(trees):
             d = self._display.get(tree)
@@ -597,45 +597,43 @@ class MHTTracker(Tracker):
             else:
                 ids[r] = d
                 self._lost.pop(d, None)
-        shown = set(ids[[r for r in range(len(trees)) if r not in set(fresh)]].tolist())
-        for d, (tree, x, P) in self._shown.items():
+        shown = set(ids.tolist())
+        for d, (tree, x, P, when) in self._shown.items():
             if d not in shown and self._display.get(tree) == d:
-                self._lost[d] = (x, P, now, tree)
+                self._lost[d] = (x, P, when, tree)
         for d in [d for d, v in self._lost.items() if now - v[2] > cfg.reid_window]:
             del self._lost[d]
         if fresh:
             fr = np.array(fresh)
             lost = list(self._lost.items())
-            rows, cols = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+            matched: dict[int, int] = {}
             if lost:
-                lx = np.array([v[0] for _, v in lost])
-                lP = np.array([v[1] for _, v in lost])
-                ldt = np.array([now - v[2] for _, v in lost])
                 rows, cols = segment_association(
-                    out.x[fr], out.P[fr], lx, lP, ldt, cfg.accel_var, self._reid_gate,
-                    math.log(cfg.reid_density), cfg.init_speed_std ** 2)
-            matched = dict(zip(rows.tolist(), cols.tolist(), strict=True))
+                    out.x[fr], out.P[fr], np.array([v[0] for _, v in lost]),
+                    np.array([v[1] for _, v in lost]),
+                    np.array([now - v[2] for _, v in lost]), cfg.accel_var,
+                    self._reid_gate, math.log(cfg.reid_density), cfg.init_speed_std ** 2)
+                matched = dict(zip(rows.tolist(), cols.tolist(), strict=True))
             for i, r in enumerate(fresh):
                 tree = trees[r]
                 if i in matched:
                     d, (_, _, _, old_tree) = lost[matched[i]]
                     del self._lost[d]
-                    self._superseded.add(old_tree)
                     self._display.pop(old_tree, None)
-                elif tree in self._superseded:
+                    self._superseded.add(old_tree)
+                elif tree in self._superseded:  # its own id went to another tree
                     d = self._next_tree
                     self._next_tree += 1
                 else:
                     d = tree
                 self._display[tree] = d
                 ids[r] = d
-        self._shown = {int(d): (trees[r], out.x[r].copy(), out.P[r].copy())
+        self._shown = {d: (trees[r], out.x[r].copy(), out.P[r].copy(), now)
                        for r, d in enumerate(ids.tolist())}
-        if len(self._display) > 4 * len(self._leaves) + 64:
-            alive = set(self._leaves.tree.tolist())
-            keep = alive | {v[3] for v in self._lost.values()}
+        if len(self._display) > 4 * len(self._leaves) + 64:  # forget trees gone for good
+            keep = set(self._leaves.tree.tolist()) | {v[3] for v in self._lost.values()}
             self._display = {k: v for k, v in self._display.items() if k in keep}
-            self._superseded &= alive
+            self._superseded &= keep
         return ids
 
     def _best_children(self, gain: np.ndarray, gated: np.ndarray, miss: np.ndarray,

@@ -30,7 +30,8 @@ def test_bench_learned_json():
     assert res.exit_code == 0, res.output
     rows = json.loads(res.output)
     what = [r["what"] for r in rows]
-    assert "compact inference" in what and "paper inference" in what
+    assert {"compact inference (float32)", "paper inference (float32)",
+            "paper inference (bfloat16)"} <= set(what)
     assert any("env steps" in w for w in what)
 
 

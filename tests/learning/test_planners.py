@@ -139,3 +139,15 @@ def test_barn_option_switches_speed_and_hides_pedestrians(weights_file, observat
     view = planner._barn_view(crowd)
     assert len(view.tracks) == 0
     assert np.hypot(*view.subgoal) == pytest.approx(1.0, abs=0.05)
+
+
+def test_bfloat16_precision_is_close_to_float32(weights_file, observation):
+    path = str(weights_file())
+    obs = observation(pedestrians=np.array([[2.0, 0.5, -1.0, 0.0]]))
+    full = DRLVOPlanner(weights=path)
+    half = DRLVOPlanner(weights=path, precision="bfloat16")
+    for p in (full, half):
+        p.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    a, b = full.act(obs), half.act(obs)
+    assert abs(a.v - b.v) < 0.02 and abs(a.w - b.w) < 0.05
+    assert half.act(obs).v == b.v  # deterministic too
