@@ -67,42 +67,62 @@ def obstacle_points(scan: LaserScan, max_range: float, n_sectors: int,
 
 
 @njit(cache=True)
-def _sector_minima(ranges: np.ndarray, angle_min: float, increment: float, range_min: float,
-                   max_range: float, n_sectors: int, exclude: np.ndarray,
-                   exclude_radius: float) -> np.ndarray:
-    best = np.full(n_sectors, math.inf)
-    px = np.empty(n_sectors)
-    py = np.empty(n_sectors)
+def _kept_returns(ranges: np.ndarray, angle_min: float, increment: float, range_min: float,
+                  max_range: float, exclude: np.ndarray, exclude_radius: float):
+    """(x (K,), y (K,), kept (K,)) of every beam [m], robot frame: kept when the return lies
+    in [range_min, max_range] and outside ``exclude_radius`` of every ``exclude`` point."""
+    n = ranges.shape[0]
+    xs = np.zeros(n)
+    ys = np.zeros(n)
+    ok = np.zeros(n, dtype=np.bool_)
     r2 = exclude_radius * exclude_radius
     # only tracks that can be near a return matter
     near = np.zeros(exclude.shape[0], dtype=np.bool_)
     for t in range(exclude.shape[0]):
         near[t] = math.hypot(exclude[t, 0], exclude[t, 1]) <= max_range + exclude_radius
-    two_pi = 2.0 * math.pi
-    for k in range(ranges.shape[0]):
+    for k in range(n):
         r = ranges[k]
         if not (r >= range_min and r <= max_range):  # also drops inf and nan
             continue
         a = angle_min + k * increment
         x = r * math.cos(a)
         y = r * math.sin(a)
-        skip = False
+        keep = True
         for t in range(exclude.shape[0]):
             if near[t]:
                 dx = x - exclude[t, 0]
                 dy = y - exclude[t, 1]
                 if dx * dx + dy * dy <= r2:
-                    skip = True
+                    keep = False
                     break
-        if skip:
+        ok[k] = keep
+        xs[k] = x
+        ys[k] = y
+    return xs, ys, ok
+
+
+@njit(cache=True)
+def _sector_minima(ranges: np.ndarray, angle_min: float, increment: float, range_min: float,
+                   max_range: float, n_sectors: int, exclude: np.ndarray,
+                   exclude_radius: float) -> np.ndarray:
+    xs, ys, ok = _kept_returns(ranges, angle_min, increment, range_min, max_range, exclude,
+                               exclude_radius)
+    best = np.full(n_sectors, math.inf)
+    px = np.empty(n_sectors)
+    py = np.empty(n_sectors)
+    two_pi = 2.0 * math.pi
+    for k in range(ranges.shape[0]):
+        if not ok[k]:
             continue
+        r = ranges[k]
+        a = angle_min + k * increment
         s = int(((a + math.pi) % two_pi) / two_pi * n_sectors)
         if s >= n_sectors:
             s = n_sectors - 1
         if r < best[s]:
             best[s] = r
-            px[s] = x
-            py[s] = y
+            px[s] = xs[k]
+            py[s] = ys[k]
     count = 0
     for s in range(n_sectors):
         if best[s] < math.inf:
@@ -142,28 +162,8 @@ def _border_minima(ranges: np.ndarray, angle_min: float, increment: float, range
                    max_range: float, jump: float, exclude: np.ndarray, exclude_radius: float,
                    full_circle: bool) -> np.ndarray:
     n = ranges.shape[0]
-    xs = np.empty(n)
-    ys = np.empty(n)
-    ok = np.zeros(n, dtype=np.bool_)
-    r2 = exclude_radius * exclude_radius
-    for k in range(n):
-        r = ranges[k]
-        if not (r >= range_min and r <= max_range):
-            continue
-        a = angle_min + k * increment
-        x = r * math.cos(a)
-        y = r * math.sin(a)
-        keep = True
-        for t in range(exclude.shape[0]):
-            dx = x - exclude[t, 0]
-            dy = y - exclude[t, 1]
-            if dx * dx + dy * dy <= r2:
-                keep = False
-                break
-        if keep:
-            ok[k] = True
-            xs[k] = x
-            ys[k] = y
+    xs, ys, ok = _kept_returns(ranges, angle_min, increment, range_min, max_range, exclude,
+                               exclude_radius)
     label = np.full(n, -1, dtype=np.int64)
     count = 0
     for k in range(n):

@@ -57,7 +57,7 @@ def test_children_are_the_k_best_matchings(seed):
 def test_mht_with_one_hypothesis_and_no_lookback_is_gnn(streams):
     stream = streams.crowd(seed=4, n=10, steps=80, clutter=2.0)
     gnn = make_tracker("gnn")
-    mht = make_tracker("mht", n_hypotheses=1, n_scan=0)
+    mht = make_tracker("mht", n_hypotheses=1, n_scan=0, reid_window=0)
     for det in stream.detections:
         a = gnn.update(det, det.time)
         b = mht.update(det, det.time)
