@@ -18,6 +18,7 @@ successful runs, and the numbers of worlds and runs.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -56,9 +57,8 @@ def is_barn_run(config: EvalConfig) -> bool:
 
 
 def _group_key(cfg: EvalConfig) -> str:
+    """Everything of a configuration but its world: the runs one BARN row pools."""
     rest = cfg.model_dump(mode="json", exclude={"world", "world_digest"})
-    import json
-
     return json.dumps(rest, sort_keys=True)
 
 
@@ -67,6 +67,7 @@ def barn_rows(store: Any, run_ids: Sequence[str]) -> list[dict[str, Any]]:
     (complete trials only; other runs are ignored)."""
     groups: dict[str, list[str]] = {}
     configs: dict[str, EvalConfig] = {}
+    worlds: dict[str, str] = {}
     for rid in run_ids:
         cfg = store.config(rid)
         if not is_barn_run(cfg):
@@ -74,6 +75,7 @@ def barn_rows(store: Any, run_ids: Sequence[str]) -> list[dict[str, Any]]:
         key = _group_key(cfg)
         groups.setdefault(key, []).append(rid)
         configs[key] = cfg
+        worlds[rid] = cfg.world
     rows = []
     optimal: dict[str, float] = {}
     for key, ids in groups.items():
@@ -82,7 +84,7 @@ def barn_rows(store: Any, run_ids: Sequence[str]) -> list[dict[str, Any]]:
         outcomes: list[str] = []
         success_times: list[float] = []
         for rid in ids:
-            world = store.config(rid).world
+            world = worlds[rid]
             if world not in optimal:
                 optimal[world] = world_optimal_time(world)
             for leg in store.legs(rid):

@@ -14,6 +14,9 @@ Sources:
   tracking algorithm and its evaluation for the purpose of visual tracking", IEEE PAMI
   18(2), 1996: the k best global hypotheses of a scan are found, per parent hypothesis,
   with Murty's ranked assignments (:mod:`navkit.tracking.murty`).
+* S. J. Yeom, T. Kirubarajan & Y. Bar-Shalom, "Track segment association, fine-step IMM and
+  initialization with Doppler for improved track performance", IEEE Trans. AES 40(1), 2004:
+  terminated track segments predicted forward and associated with young tracks.
 
 How one frame is processed:
 
@@ -36,7 +39,11 @@ How one frame is processed:
    global hypothesis that holds it. Hypotheses scoring ``hypothesis_drop`` below the best
    are dropped; leaves no hypothesis holds are discarded.
 5. Tracks are deleted by the shared rules; the output is the confirmed tracks of the best
-   hypothesis, with the tree id as track id.
+   hypothesis, with the tree id as track id unless the tree continues a lost identity:
+6. Track-segment association (``reid_window`` > 0): a shown track that leaves the output
+   stays a lost segment for ``reid_window`` seconds; a tree shown for the first time takes
+   over the identity of the lost segment its state fits best, by a track-to-track
+   likelihood-ratio test (:func:`segment_association`).
 
 The hot path is batched: one predict, one gating kernel and one batched update per frame
 over all leaves, whatever the number of hypotheses; only components with two or more
