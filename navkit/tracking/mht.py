@@ -82,9 +82,9 @@ class MHTConfig(TrackerConfig):
     reid_window: float = Field(8.0, ge=0, description="a confirmed track that leaves the "
                                "output stays this long a candidate for track-segment "
                                "association with a new track; 0 disables it [s]")
-    reid_density: float = Field(3e-3, gt=0, description="density of a new target's position "
+    reid_density: float = Field(3e-2, gt=0, description="density of a new target's position "
                                 "against which the continuation of a lost track is weighed "
-                                "[1/m^2]")
+                                "(larger: stricter re-identification) [1/m^2]")
 
 
 @njit(cache=True)
