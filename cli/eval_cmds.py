@@ -607,6 +607,9 @@ def _sim_step_ms(scenario_json: str, peds: int, steps: int = 400) -> float:
 
 def reproduce_cmd(
     quick: bool = typer.Option(False, "--quick", help="1 trial x 5 goals per configuration"),
+    trials: int | None = typer.Option(None, "--trials", min=1,
+                                      help="trials per configuration (default: 4 as in the "
+                                           "paper; 1 with --quick)"),
     planner: list[str] = typer.Option([], "--planner", "-p",
                                       help="planners (default: every available one)"),
     table: list[str] = typer.Option([], "--table", help="only these tables: densities, "
@@ -628,7 +631,8 @@ def reproduce_cmd(
     names = list(planner) or available_planner_names()
     if not names:
         fail(["no planner can be constructed with its defaults"])
-    trials, goals = (1, 5) if quick else (4, None)
+    n_trials, goals = (1, 5) if quick else (4, None)
+    trials = trials or n_trials
     proto = _protocol()
     prepared = [_guard(lambda w=world, n=n, p=name: prepare(p, w, n, perception, goals, seed,
                                                              (), proto, names))
