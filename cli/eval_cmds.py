@@ -126,7 +126,7 @@ def _fmt(v: Any, nd: int = 2) -> str:
 
 def _table_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [{
-        "planner": r["planner"], "world": r["world"], "peds": r["peds"],
+        "planner": r.get("label") or r["planner"], "world": r["world"], "peds": r["peds"],
         "perception": r["perception"], "trials": r["trials"], "legs": r["legs"],
         "success": _fmt_rate(r, "success"), "collision": _fmt(r.get("collision_rate")),
         "timeout": _fmt(r.get("timeout_rate")), "time_s": _fmt(r.get("avg_time_s")),

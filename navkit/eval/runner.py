@@ -205,16 +205,29 @@ def decision_times(store: Store, run_id: str) -> np.ndarray:
     return d[np.isfinite(d)]
 
 
+def planner_label(cfg: EvalConfig) -> str:
+    """The planner's name with the parameters that differ from its defaults, e.g.
+    ``mpc[solver=osqp]`` (just the name when the class cannot be found)."""
+    try:
+        defaults = resolve_planner(cfg.planner).Params().model_dump(mode="json")
+    except Exception:  # noqa: BLE001 - a planner no longer installed: its name will do
+        return cfg.planner
+    changed = [f"{k}={v}" for k, v in sorted(cfg.planner_params.items())
+               if defaults.get(k) != v]
+    return f"{cfg.planner}[{','.join(changed)}]" if changed else cfg.planner
+
+
 def summarize(store: Store, run_id: str) -> dict[str, Any]:
     """One row: the configuration's key fields and the aggregate metrics of its complete
-    trials (see :mod:`navkit.eval.aggregate`)."""
+    trials (see :mod:`navkit.eval.aggregate`). ``label`` is :func:`planner_label`."""
     cfg = store.config(run_id)
     trials = len(store.complete_trials(run_id))
-    row: dict[str, Any] = {"run_id": run_id, "planner": cfg.planner, "world": cfg.world,
+    row: dict[str, Any] = {"run_id": run_id, "planner": cfg.planner,
+                           "label": planner_label(cfg), "world": cfg.world,
                            "peds": cfg.peds, "perception": cfg.perception, "trials": trials}
     row.update(aggregate(store.legs(run_id), decision_times(store, run_id)))
     return row
 
 
-__all__ = ["EvalError", "EvalReport", "Prepared", "decision_times", "evaluate", "prepare",
-           "summarize"]
+__all__ = ["EvalError", "EvalReport", "Prepared", "decision_times", "evaluate",
+           "planner_label", "prepare", "summarize"]

@@ -36,11 +36,13 @@ PAPER_METRICS = ("success_rate", "avg_time_s", "avg_length_m", "avg_speed_mps")
 
 
 def column_labels(rows: Sequence[Mapping[str, Any]]) -> list[str]:
-    """One column label per row: the planner, plus the perception mode when the rows mix
-    modes, plus the run id when that is still ambiguous."""
+    """One column label per row: the planner (with its non-default parameters, the row's
+    ``label``), plus the perception mode when the rows mix modes, plus the run id when that
+    is still ambiguous."""
     mixed = len({r.get("perception") for r in rows}) > 1
-    labels = [f"{r['planner']} ({r['perception']})" if mixed else str(r["planner"])
-              for r in rows]
+    names = [str(r.get("label") or r["planner"]) for r in rows]
+    labels = [f"{n} ({r['perception']})" if mixed else n for n, r in zip(names, rows,
+                                                                          strict=True)]
     seen: dict[tuple[str, str, int], int] = {}
     for i, r in enumerate(rows):
         key = (labels[i], str(r["world"]), int(r["peds"]))

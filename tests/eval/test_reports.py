@@ -10,7 +10,7 @@ from navkit.eval.compare import compare_legs
 from navkit.eval.paper import TABLES, paper_configurations, paper_rows
 from navkit.eval.reproduce import comparison_table
 from navkit.report.histograms import command_histograms, turn_edges, velocity_edges
-from navkit.report.tables import csv_table, latex_table, markdown_table
+from navkit.report.tables import column_labels, csv_table, latex_table, markdown_table
 
 
 def _leg(outcome, time_s=10.0, length=5.0, clear=1.0, trial=0, leg=0, kind=None):
@@ -115,3 +115,19 @@ def test_compare_legs_pairs_by_trial_and_leg():
     assert s["p_value"] == pytest.approx(2 * 0.5 ** 6)
     t = rows["avg_time_s"]
     assert t["n"] == 4 and t["diff"] == pytest.approx(2.0)   # both-successful pairs only
+
+
+def test_column_labels_tell_parameter_variants_apart():
+    from navkit.eval.config import EvalConfig
+    from navkit.eval.runner import planner_label
+
+    base = {"world": "lobby", "world_digest": "x", "peds": 5}
+    assert planner_label(EvalConfig(planner="dwa", **base)) == "dwa"
+    from navkit.eval.protocol import resolve_planner
+
+    params = resolve_planner("mpc").Params(solver="osqp").model_dump(mode="json")
+    assert planner_label(EvalConfig(planner="mpc", planner_params=params, **base)) \
+        == "mpc[solver=osqp]"
+    rows = [dict(ROWS[0], label="mpc", run_id="a" * 12),
+            dict(ROWS[0], label="mpc[solver=osqp]", run_id="b" * 12)]
+    assert column_labels(rows) == ["mpc", "mpc[solver=osqp]"]
