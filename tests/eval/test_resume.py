@@ -92,7 +92,9 @@ def test_killed_run_keeps_its_legs_and_resumes(tmp_path):
                          ids=["ctrl-c-serial", "sigterm-2-workers"])
 def test_interrupt_stops_cleanly_with_a_resume_hint(tmp_path, sig, workers):
     store = tmp_path / "int"
-    proc = subprocess.Popen(_command(store, trials=6) + ["--workers", str(workers)],
+    # far more trials than can finish between the second stored leg and the signal, even
+    # when the test's polling is slowed by a loaded machine (6 trials took 3 s in all)
+    proc = subprocess.Popen(_command(store, trials=200) + ["--workers", str(workers)],
                             env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     _wait_for(store, "SELECT COUNT(*) FROM legs", 2, proc)
