@@ -92,11 +92,13 @@ def test_killed_run_keeps_its_legs_and_resumes(tmp_path):
                          ids=["ctrl-c-serial", "sigterm-2-workers"])
 def test_interrupt_stops_cleanly_with_a_resume_hint(tmp_path, sig, workers):
     store = tmp_path / "int"
-    # far more trials than can finish between the second stored leg and the signal, even
-    # when the test's polling is slowed by a loaded machine (6 trials took 3 s in all)
-    proc = subprocess.Popen(_command(store, trials=200) + ["--workers", str(workers)],
+    # a harness started in the background by a non-interactive shell (`cmd &`) hands its
+    # children SIGINT ignored, and Python then installs no Ctrl-C handler: give the command
+    # the default disposition, as a terminal would
+    proc = subprocess.Popen(_command(store, trials=6) + ["--workers", str(workers)],
                             env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _wait_for(store, "SELECT COUNT(*) FROM legs", 2, proc)
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)     # workers stopped too: the command returns
