@@ -32,29 +32,31 @@ def guarded(fn: Callable[[], T]) -> T:
     raise AssertionError("unreachable")
 
 
-def print_rows(rows: list[dict[str, Any]], fmt: str) -> None:
-    """Print rows as an aligned table, JSON (a list, stdout only), CSV or a Markdown
+def format_rows(rows: list[dict[str, Any]], fmt: str) -> str:
+    """Rows as text, newline-terminated: an aligned table, JSON (a list), CSV or a Markdown
     table (``md``)."""
     if fmt == "json":
-        sys.stdout.write(json.dumps(rows, indent=2) + "\n")
-        return
+        return json.dumps(rows, indent=2) + "\n"
     if not rows:
-        typer.echo("(no rows)")
-        return
+        return "(no rows)\n"
     cols = list(rows[0])
-    if fmt == "csv":
-        typer.echo(",".join(cols))
-        for r in rows:
-            typer.echo(",".join(str(r[c]) for c in cols))
-        return
-    if fmt == "md":
-        typer.echo("| " + " | ".join(cols) + " |")
-        typer.echo("|" + "---|" * len(cols))
-        for r in rows:
-            typer.echo("| " + " | ".join(str(r[c]) for c in cols) + " |")
-        return
     cells = [[str(r[c]) for c in cols] for r in rows]
-    widths = [max(len(c), *(len(row[k]) for row in cells)) for k, c in enumerate(cols)]
-    typer.echo("  ".join(c.rjust(w) for c, w in zip(cols, widths, strict=True)))
-    for row in cells:
-        typer.echo("  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)))
+    if fmt == "csv":
+        lines = [",".join(cols)] + [",".join(row) for row in cells]
+    elif fmt == "md":
+        lines = (["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+                 + ["| " + " | ".join(row) + " |" for row in cells])
+    else:
+        widths = [max(len(c), *(len(row[k]) for row in cells)) for k, c in enumerate(cols)]
+        lines = ["  ".join(v.rjust(w) for v, w in zip(line, widths, strict=True))
+                 for line in [cols] + cells]
+    return "\n".join(lines) + "\n"
+
+
+def print_rows(rows: list[dict[str, Any]], fmt: str) -> None:
+    """Print :func:`format_rows` (JSON on stdout alone)."""
+    text = format_rows(rows, fmt)
+    if fmt == "json":
+        sys.stdout.write(text)
+    else:
+        typer.echo(text, nl=False)

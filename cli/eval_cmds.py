@@ -15,7 +15,7 @@ from typing import Any, TypeVar
 
 import typer
 
-from navkit.cli.common import fail, guarded, print_rows
+from navkit.cli.common import fail, format_rows, guarded, print_rows
 
 T = TypeVar("T")
 
@@ -324,22 +324,26 @@ def eval_cmd(
         _note(f"stored in {st.path}: {report.trials_run} trials computed, "
               f"{report.trials_skipped} already stored ({report.wall_s:.1f} s)")
     if suite:
-        _print_barn(rows, fmt)
+        text = _barn_text(rows, fmt)
+        if fmt == "json":
+            sys.stdout.write(text)
+        else:
+            typer.echo(text, nl=False)
     else:
         _print_results(rows, fmt)
 
 
-def _print_barn(rows: list[dict[str, Any]], fmt: str) -> None:
-    """BARN score rows: JSON and CSV carry every field, the tables the formatted ones."""
+def _barn_text(rows: list[dict[str, Any]], fmt: str) -> str:
+    """BARN score rows as text: JSON and CSV carry every field (CSV without the run ids),
+    the tables the formatted ones."""
     from navkit.eval.barn_suite import barn_table_rows
 
     if fmt == "latex":
         fail(["--format latex is not available for BARN scores; use table, md, json or csv"])
     if fmt in ("json", "csv"):
-        print_rows([{k: v for k, v in r.items() if fmt == "json" or k != "run_ids"}
-                    for r in rows], fmt)
-    else:
-        print_rows(barn_table_rows(rows), fmt)
+        return format_rows([{k: v for k, v in r.items() if fmt == "json" or k != "run_ids"}
+                            for r in rows], fmt)
+    return format_rows(barn_table_rows(rows), fmt)
 
 
 # --------------------------------------------------------------------------- runs
@@ -398,9 +402,6 @@ def report_cmd(runs: list[str] = typer.Argument(None, help="run ids or labels (d
                out: Path | None = typer.Option(None, "--out", help="write to a file")) -> None:
     """Stored results laid out like the paper's Tables II-IV (planners across); BARN runs
     as one score row per planner."""
-    import contextlib
-    import io
-
     from navkit.eval.barn_suite import barn_rows, is_barn_run
     from navkit.report.tables import METRICS, PAPER_METRICS, render_table
 
@@ -418,18 +419,13 @@ def report_cmd(runs: list[str] = typer.Argument(None, help="run ids or labels (d
         fail(["the selected runs have no complete trials yet"])
     if barn and fmt == "latex":
         fail(["--format latex is not available for BARN scores; use md, csv or json"])
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        if fmt == "json":
-            print(json.dumps({"runs": rows, "barn": barn} if barn else rows, indent=2))
-        else:
-            if rows:
-                print(render_table(rows, fmt, tuple(metric) or PAPER_METRICS), end="")
-            if barn:
-                if rows:
-                    print()
-                _print_barn(barn, fmt)
-    text = buf.getvalue()
+    if fmt == "json":
+        text = json.dumps({"runs": rows, "barn": barn} if barn else rows, indent=2) + "\n"
+    else:
+        parts = [render_table(rows, fmt, tuple(metric) or PAPER_METRICS)] if rows else []
+        if barn:
+            parts.append(_barn_text(barn, fmt))
+        text = "\n".join(parts)
     if out is None:
         typer.echo(text, nl=False)
     else:

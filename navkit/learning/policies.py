@@ -241,16 +241,15 @@ class _LearnedPlanner(Planner):
                if path.exists() else "", f"{p.fuse}-{p.precision}")
         if key not in _CACHE:
             model, feats, info = load_policy(path, network=p.network)
+            # load_policy builds a new module: it can be changed in place
             if p.fuse:
-                import copy
-
                 from navkit.learning.networks import fuse_batchnorm
 
-                model = fuse_batchnorm(copy.deepcopy(model))
+                model = fuse_batchnorm(model)
             if p.precision == "bfloat16":
                 import torch
 
-                model = copy.deepcopy(model).to(memory_format=torch.channels_last)
+                model = model.to(memory_format=torch.channels_last)
             _CACHE[key] = (model, feats, info)
         return _CACHE[key]
 

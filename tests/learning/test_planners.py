@@ -151,3 +151,10 @@ def test_bfloat16_precision_is_close_to_float32(weights_file, observation):
     a, b = full.act(obs), half.act(obs)
     assert abs(a.v - b.v) < 0.02 and abs(a.w - b.w) < 0.05
     assert half.act(obs).v == b.v  # deterministic too
+
+
+def test_bfloat16_without_fusing(weights_file, observation):
+    p = DRLVOPlanner(weights=str(weights_file()), precision="bfloat16", fuse=False)
+    p.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    cmd = p.act(observation())
+    assert math.isfinite(cmd.v) and math.isfinite(cmd.w)
