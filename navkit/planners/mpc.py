@@ -28,6 +28,17 @@ robot at that point (``n_j = q_j / |q_j|``, R_s the robot radius + margin): a wa
 constrains the robot along its whole length instead of at one point. One slack per obstacle
 keeps the problem feasible (soft constraints); unused slots are switched off.
 
+Obstacles out of reach are left out: the robot is within ``v t_k`` of the origin at step k
+(v the largest speed magnitude), so a pedestrian with ``|o_j(t_k)| - R_j > v t_k`` at every
+step, or a half-plane with ``b_j > v t_N``, cannot bind any feasible plan and dropping it
+changes neither the problem's solution nor its cost (its slack is 0 at the optimum). In a
+crowd most slots are out of reach (lobby, 35 pedestrians: one to four reachable pedestrians
+and mostly no reachable wall within the 2 s horizon), so the solver sees a much smaller
+problem: IPOPT gets one compiled NLP per count of pedestrian and of static slots on the ladder
+0, 1, 2, 4, ..., max (:func:`slot_ladder`; the reachable obstacles fill the smallest that
+holds them, the rest of its slots unused), OSQP switches the out-of-reach rows off (infinite
+bounds), step by step.
+
 ``solver="ipopt"``: the nonlinear program, written with casadi's Opti stack and solved by
 IPOPT, warm-started from the previous solution shifted by one control period (primal and
 dual). ``solver="osqp"``: one quadratic program per decision, the problem linearised around
@@ -59,6 +70,7 @@ from navkit.robot import RobotSpec
 _DIST_EPS = 1e-6  # [m^2] smooths |p - o| at p = o
 _LIN_SPEED = 0.1  # [-] least forward speed of the OSQP linearisation point, times v_max
 _OFF = 1e3  # [m] offset of an unused half-plane slot for IPOPT (inactive, but finite)
+_REACH_MARGIN = 0.05  # [m] an obstacle this close to out of reach is still kept
 
 
 @dataclass(frozen=True)
@@ -74,6 +86,39 @@ class _Scene:
     normals: np.ndarray
     offsets: np.ndarray
     twist: np.ndarray
+
+    def in_reach(self, speed: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Which constraints can bind: (Mp, N) for the pedestrian slots and (Ms, N) for the
+        static slots at the prediction times ``t`` (N,) [s], for a robot never faster than
+        ``speed`` [m/s] (then ``|p_k| <= speed t_k``), with ``_REACH_MARGIN`` to spare."""
+        reach = speed * t + _REACH_MARGIN
+        pred = self.positions[:, None, :] + t[None, :, None] * self.velocities[:, None, :]
+        gap = np.hypot(pred[..., 0], pred[..., 1]) - self.radii[:, None]
+        peds = (gap <= reach[None, :]) & (self.radii[:, None] > 0.0)
+        statics = self.offsets[:, None] <= reach[None, :]
+        return peds, statics
+
+    def subset(self, peds: np.ndarray, statics: np.ndarray, mp: int, ms: int) -> _Scene:
+        """The scene with only the given pedestrian and static slots (index arrays), padded
+        with unused slots to ``mp`` and ``ms`` slots."""
+        pad_p, pad_s = mp - len(peds), ms - len(statics)
+        return _Scene(self.goal, np.vstack([self.positions[peds], np.zeros((pad_p, 2))]),
+                      np.vstack([self.velocities[peds], np.zeros((pad_p, 2))]),
+                      np.concatenate([self.radii[peds], np.zeros(pad_p)]),
+                      np.vstack([self.normals[statics], np.zeros((pad_s, 2))]),
+                      np.concatenate([self.offsets[statics], np.full(pad_s, np.inf)]),
+                      self.twist)
+
+
+def slot_ladder(m: int) -> tuple[int, ...]:
+    """The slot counts IPOPT gets an NLP for, up to ``m``: 0, 1, 2, 4, 8, ... and m."""
+    sizes = {0, m} | {2 ** i for i in range(max(m, 1).bit_length()) if 2 ** i < m}
+    return tuple(sorted(sizes))
+
+
+def _slots_for(count: int, m: int) -> int:
+    """The smallest ladder count that holds ``count`` obstacles."""
+    return next(k for k in slot_ladder(m) if k >= count)
 
 
 def rollout(u: np.ndarray, h: float) -> np.ndarray:
@@ -91,10 +136,11 @@ def rollout(u: np.ndarray, h: float) -> np.ndarray:
 class _IpoptBackend:
     """The nonlinear program on casadi's Opti stack, solved by IPOPT."""
 
-    def __init__(self, p: MPCPlanner.Params, robot: RobotSpec, n: int) -> None:
+    def __init__(self, p: MPCPlanner.Params, robot: RobotSpec, n: int, mp: int,
+                 ms: int) -> None:
         import casadi as ca
 
-        h, mp, ms = p.step, p.max_pedestrians, p.max_static
+        h = p.step
         opti = ca.Opti()
         X = opti.variable(3, n)
         U = opti.variable(2, n)
@@ -163,14 +209,16 @@ class _IpoptBackend:
         return np.array(u, dtype=float).T, np.array(lam, dtype=float).ravel(), None, iters
 
 
-@functools.lru_cache(maxsize=8)
-def _ipopt_backend(p: MPCPlanner.Params, robot: RobotSpec, n: int) -> _IpoptBackend:
-    """Building the NLP takes a fraction of a second: one per (params, robot) and process.
+@functools.lru_cache(maxsize=128)
+def _ipopt_backend(p: MPCPlanner.Params, robot: RobotSpec, n: int, mp: int,
+                   ms: int) -> _IpoptBackend:
+    """Building the NLP takes about 0.1 s: one per (params, robot, number of pedestrian slots
+    ``mp`` and of static slots ``ms``) and process.
 
     Every input of a solve (parameters, primal and dual guesses) is an argument of the solver
     function, so the shared function carries no state from one planner or episode to the next.
     """
-    return _IpoptBackend(p, robot, n)
+    return _IpoptBackend(p, robot, n, mp, ms)
 
 
 class _OsqpBackend:
@@ -306,12 +354,12 @@ class _OsqpBackend:
         lo = np.empty(self.n_rows)
         hi = np.empty(self.n_rows)
         lo[:3 * n] = hi[:3 * n] = lin.ravel()
-        active = (scene.radii > 0.0)[:, None]
+        peds, statics = scene.in_reach(max(abs(robot.v_min), robot.v_max), t)
         bound = scene.radii[:, None] + (normal * obst).sum(axis=2)
-        lo[self.r_obs:self.r_static] = np.where(active, bound, -np.inf).ravel()
+        lo[self.r_obs:self.r_static] = np.where(peds, bound, -np.inf).ravel()
         hi[self.r_obs:self.r_static] = np.inf
         lo[self.r_static:self.r_u] = -np.inf
-        hi[self.r_static:self.r_u] = np.repeat(scene.offsets, n)
+        hi[self.r_static:self.r_u] = np.where(statics, scene.offsets[:, None], np.inf).ravel()
         lo[self.r_u:self.r_rate:2], hi[self.r_u:self.r_rate:2] = robot.v_min, robot.v_max
         lo[self.r_u + 1:self.r_rate:2], hi[self.r_u + 1:self.r_rate:2] = -robot.w_max, robot.w_max
         v0, w0 = scene.twist
@@ -384,6 +432,10 @@ class MPCPlanner(Planner, name="mpc",
                                        "violation s_j [1/m^2]")
         max_iterations: int | None = Field(None, ge=1, description="solver iteration limit; "
                                            "None: 100 for IPOPT, 2000 for OSQP [-]")
+        precompile: bool = Field(True, description="IPOPT: build the NLP for every ladder "
+                                 "of reachable-obstacle counts at the first reset (about 2.5 s "
+                                 "per parameter set and process) so that no decision waits "
+                                 "for one; False: build each on first use (about 0.1 s) [-]")
         time_budget_ms: float | None = Field(
             None, gt=0, description="a solve taking longer is replaced by the safe fallback "
             "(the planner then depends on the machine's load); None: no budget [ms]")
@@ -392,8 +444,15 @@ class MPCPlanner(Planner, name="mpc",
         super().reset(robot, goal, seed=seed)
         p = self.params
         self.n_ = max(1, int(round(p.horizon / p.step)))
+        self.times_ = p.step * np.arange(1, self.n_ + 1)
         if p.solver == "ipopt":
-            self.backend_: _IpoptBackend | _OsqpBackend = _ipopt_backend(p, robot, self.n_)
+            # one NLP per ladder of reachable-obstacle counts, picked at each decision
+            if p.precompile:
+                for mp in slot_ladder(p.max_pedestrians):
+                    for ms in slot_ladder(p.max_static):
+                        _ipopt_backend(p, robot, self.n_, mp, ms)
+            self.backend_: _IpoptBackend | _OsqpBackend = _ipopt_backend(
+                p, robot, self.n_, p.max_pedestrians, p.max_static)
         else:
             self.backend_ = _OsqpBackend(p, robot, self.n_)
         self.plan_: np.ndarray | None = None
@@ -411,7 +470,18 @@ class MPCPlanner(Planner, name="mpc",
         guess = np.column_stack([np.clip(guess[:, 0], robot.v_min, robot.v_max),
                                  np.clip(guess[:, 1], -robot.w_max, robot.w_max)])
         start = time.perf_counter()
-        u, dual, failure, iters = self.backend_.solve(scene, guess, self.dual_)
+        backend = self.backend_
+        if p.solver == "ipopt":
+            peds, statics = scene.in_reach(max(abs(robot.v_min), robot.v_max), self.times_)
+            near_p = np.flatnonzero(peds.any(axis=1))
+            near_s = np.flatnonzero(statics.any(axis=1))
+            mp = _slots_for(len(near_p), p.max_pedestrians)
+            ms = _slots_for(len(near_s), p.max_static)
+            scene = scene.subset(near_p, near_s, mp, ms)
+            backend = _ipopt_backend(p, robot, self.n_, mp, ms)
+        dual = self.dual_ if backend is self.backend_ else None
+        self.backend_ = backend
+        u, dual, failure, iters = backend.solve(scene, guess, dual)
         elapsed_ms = 1000.0 * (time.perf_counter() - start)
         if failure is None and p.time_budget_ms is not None and elapsed_ms > p.time_budget_ms:
             failure = f"time budget exceeded ({elapsed_ms:.1f} ms > {p.time_budget_ms:g} ms)"

@@ -1,4 +1,5 @@
-"""MPC: constraint satisfaction on a crossing, static half-planes, fallbacks, lazy imports."""
+"""MPC: constraint satisfaction on a crossing, static half-planes, fallbacks, lazy imports,
+and the pruning of obstacles out of reach."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from navkit.planners import MPCPlanner
-from navkit.planners.mpc import rollout
+from navkit.planners.mpc import _ipopt_backend, _Scene, rollout, slot_ladder
 from navkit.robot import TURTLEBOT2, Unicycle
 from navkit.testing import synthetic_observation
 
@@ -146,3 +147,68 @@ def test_casadi_and_osqp_are_imported_lazily() -> None:
     code = ("import sys, navkit.planners; "
             "assert 'casadi' not in sys.modules and 'osqp' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def _scene(peds: list[list[float]], offsets: list[float]) -> _Scene:
+    """Two pedestrian slots and two static slots (unused: radius 0, offset inf)."""
+    ped = np.zeros((2, 4))
+    ped[:len(peds)] = np.reshape(peds, (-1, 4))
+    radii = np.array([0.7 if i < len(peds) else 0.0 for i in range(2)])
+    off = np.array(offsets + [np.inf] * (2 - len(offsets)))
+    normals = np.array([[1.0, 0.0], [0.0, 1.0]])
+    return _Scene(np.array([3.0, 0.0]), ped[:, :2], ped[:, 2:], radii, normals, off,
+                  np.array([0.3, 0.0]))
+
+
+def test_in_reach_marks_the_constraints_that_can_bind() -> None:
+    t = 0.1 * np.arange(1, 21)
+    scene = _scene([[4.0, 0.0, 0.0, 0.0], [4.0, 0.0, -1.5, 0.0]], [0.5, 3.0])
+    peds, statics = scene.in_reach(0.5, t)
+    assert not peds[0].any()  # standing 4 m away: 3.3 m from contact, reach 1.05 m
+    # walking at 1.5 m/s towards the robot: within reach once 4 - 1.5 t - 0.7 <= 0.5 t + 0.05
+    assert not peds[1, :15].any() and peds[1, 16:].all()
+    assert statics[0, 9:].all() and not statics[0, :8].any()  # 0.5 m: reachable from 0.9 s
+    assert not statics[1].any()
+    unused = _scene([], [])
+    assert not unused.in_reach(0.5, t)[0].any() and not unused.in_reach(0.5, t)[1].any()
+
+
+def test_dropping_obstacles_out_of_reach_keeps_the_plan() -> None:
+    """The pruned NLP (one near pedestrian) and the full one (plus a far pedestrian and a far
+    wall) give the same plan, to the solver's real-time tolerance (the plan's tail) and much
+    closer for the command that is applied."""
+    p = MPCPlanner.Params(max_pedestrians=2, max_static=2, precompile=False)
+    full = _scene([[1.2, 0.3, 0.0, 0.0], [5.0, 2.0, 0.0, 0.0]], [4.0])
+    peds, statics = full.in_reach(TURTLEBOT2.v_max, 0.1 * np.arange(1, 21))
+    near_p = np.flatnonzero(peds.any(axis=1))
+    near_s = np.flatnonzero(statics.any(axis=1))
+    assert list(near_p) == [0] and len(near_s) == 0
+    guess = np.tile([0.3, 0.0], (20, 1))
+    u_full = _ipopt_backend(p, TURTLEBOT2, 20, 2, 2).solve(full, guess, None)[0]
+    u_pruned = _ipopt_backend(p, TURTLEBOT2, 20, 1, 0).solve(
+        full.subset(near_p, near_s, 1, 0), guess, None)[0]
+    assert np.abs(u_full[0] - u_pruned[0]).max() < 2e-3
+    assert np.abs(u_full - u_pruned).max() < 0.05
+    # the plan does go around the near pedestrian (it is not a trivial straight line)
+    assert np.abs(u_full[:, 1]).max() > 0.1
+
+
+def test_slot_ladder() -> None:
+    assert slot_ladder(0) == (0,)
+    assert slot_ladder(5) == (0, 1, 2, 4, 5)
+    assert slot_ladder(6) == (0, 1, 2, 4, 6)
+    assert slot_ladder(8) == (0, 1, 2, 4, 8)
+
+
+def test_a_crowd_out_of_reach_is_ignored_and_a_near_one_is_not() -> None:
+    planner = MPCPlanner(time_budget_ms=None, precompile=False)
+    planner.reset(TURTLEBOT2, np.array([6.0, 0.0]), seed=0)
+    far = np.array([[5.0, y, 0.0, 0.0] for y in (-2.0, -1.0, 1.0, 2.0)])
+    cmd = planner.act(synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0), pedestrians=far,
+                                            twist=(0.3, 0.0)))
+    assert cmd.debug.fallback is None
+    assert planner.backend_ is _ipopt_backend(planner.params, TURTLEBOT2, 20, 0, 0)
+    near = np.vstack([far, [[1.0, 0.1, 0.0, 0.0]]])
+    planner.act(synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0), pedestrians=near,
+                                      twist=(0.3, 0.0)))
+    assert planner.backend_ is _ipopt_backend(planner.params, TURTLEBOT2, 20, 1, 0)
