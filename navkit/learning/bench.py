@@ -3,9 +3,9 @@
 Rows (printed, never asserted; measured in one run on this machine):
 
 - ``compact`` inference, batch 1, one torch thread, batch norms folded (as the planner runs);
-- ``paper`` inference, batch 1, two torch threads, in float32 and in bfloat16 (autocast with
-  channels-last weights, the planners' ``precision="bfloat16"``: AMX / AVX512-BF16 kernels
-  where the CPU has them);
+- ``paper`` inference, batch 1, two torch threads, in float32 and in bfloat16 (the planners'
+  ``precision="bfloat16"``: :func:`~navkit.learning.networks.for_inference`, bfloat16 weights
+  traced and frozen with TorchScript, AMX / AVX512-BF16 kernels where the CPU has them);
 - the full planner decision (features from an Observation + compact network), one thread;
 - training-environment steps per second, DRL-VO observation and reward included, with a
   random policy: one process, and ``workers`` processes in a SubprocVecEnv (all cores).
@@ -67,19 +67,18 @@ def bench_inference(network: str, threads: int, repeats: int = 50,
 
     import torch
 
-    from navkit.learning.networks import ActorCritic, count_parameters, fuse_batchnorm
+    from navkit.learning.networks import (ActorCritic, count_parameters, for_inference,
+                                          fuse_batchnorm)
 
     old = torch.get_num_threads()
     torch.set_num_threads(threads)
-    bf16 = precision == "bfloat16"
     try:
         model = fuse_batchnorm(copy.deepcopy(ActorCritic(network).eval()))
         flops = _flops(model)
-        if bf16:
-            model = model.to(memory_format=torch.channels_last)
+        run = for_inference(model, precision)
         x = torch.zeros(1, 19202)
-        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            s = _time(lambda: model(x), repeats)
+        with torch.no_grad():
+            s = _time(lambda: run(x), repeats)
         base = _matmul_s(flops, repeats)
     finally:
         torch.set_num_threads(old)

@@ -36,12 +36,14 @@ torch is imported when this module is; import it lazily from code that does not 
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
 
-from navkit.learning.features import CHANNELS, IMAGE_SIZE
+from navkit.learning.features import CHANNELS, FLAT_SIZE, IMAGE_SIZE
 
 
 @dataclass(frozen=True)
@@ -245,6 +247,39 @@ def fuse_batchnorm(module: nn.Module) -> nn.Module:
     return module
 
 
+def for_inference(model: nn.Module, precision: str = "float32"
+                  ) -> Callable[[torch.Tensor], torch.Tensor]:
+    """A batch-1 inference function of ``model`` (eval mode; float32 input (1, 19202), float32
+    output), in ``precision``:
+
+    - ``"float32"``: the module itself (eager; on the compact network TorchScript is slower);
+    - ``"bfloat16"``: weights converted to bfloat16 in place, channels-last, traced and frozen
+      with TorchScript (``torch.jit.freeze`` + ``optimize_for_inference``: oneDNN kernels,
+      AMX / AVX512-BF16 where the CPU has them, fused convolution + ReLU). On this machine's
+      2 cores the paper network takes about 16 ms instead of 46 ms in float32 eager (27 ms
+      with autocast, 24 ms with bfloat16 weights run eagerly); actions differ from float32 by
+      about 1e-2. TorchScript is deprecated in torch 2.x in favour of ``torch.compile``, which
+      reaches about 10 ms here but compiles for about 30 s per process: too slow for a
+      planner's reset, so TorchScript's deprecation warnings are silenced here.
+    """
+    if precision == "float32":
+        return model
+    if precision != "bfloat16":
+        raise ValueError(f"unknown precision {precision!r}; known: bfloat16, float32")
+    if model.training:
+        raise ValueError("for_inference needs a module in eval mode")
+    model = model.to(torch.bfloat16).to(memory_format=torch.channels_last)
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        traced = torch.jit.trace(model, torch.zeros(1, FLAT_SIZE, dtype=torch.bfloat16))
+        frozen = torch.jit.optimize_for_inference(torch.jit.freeze(traced))
+
+    def run(obs: torch.Tensor) -> torch.Tensor:
+        return frozen(obs.to(torch.bfloat16)).float()
+
+    return run
+
+
 def count_parameters(module: nn.Module) -> int:
     """Trainable parameters (BN running statistics excluded)."""
     return sum(p.numel() for p in module.parameters() if p.requires_grad)
@@ -252,4 +287,4 @@ def count_parameters(module: nn.Module) -> int:
 
 __all__ = ["ActorCritic", "Backbone", "Bottleneck", "ExtraBottleneck", "FeatureNet",
            "LinearHeadCNN", "MaxPool3", "NETWORKS", "NetworkSpec", "count_parameters",
-           "fuse_batchnorm", "network_spec", "split_flat"]
+           "for_inference", "fuse_batchnorm", "network_spec", "split_flat"]

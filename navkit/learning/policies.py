@@ -210,12 +210,14 @@ class LearnedParams(PlannerParams):
     fuse: bool = Field(True, description="fold batch norms into convolutions for faster "
                        "inference (same outputs up to rounding) [-]")
     precision: Literal["float32", "bfloat16"] = Field(
-        "float32", description="bfloat16: run convolutions and linear layers in bfloat16 "
-        "(torch autocast, channels-last weights; oneDNN uses AMX / AVX512-BF16 where the CPU "
-        "has them), actions differ from float32 by about 1e-3 [-]")
+        "float32", description="bfloat16: bfloat16 weights, channels-last, traced and frozen "
+        "with TorchScript (oneDNN uses AMX / AVX512-BF16 where the CPU has them; the paper "
+        "network about 3x faster than float32), actions differ from float32 by about 1e-2 "
+        "[-]")
 
 
-_CACHE: dict[tuple[str, str, str, str], tuple[Any, FeatureConfig, dict[str, Any]]] = {}
+#: loaded weights: (module, its batch-1 inference function, features, manifest info)
+_CACHE: dict[tuple[str, str, str, str], tuple[Any, Any, FeatureConfig, dict[str, Any]]] = {}
 
 
 class _LearnedPlanner(Planner):
@@ -228,8 +230,10 @@ class _LearnedPlanner(Planner):
         p = self.params
         return Path(p.weights) if p.weights else default_weights(self.kind, p.network)
 
-    def load(self) -> tuple[Any, FeatureConfig, dict[str, Any]]:
-        """The network (cached per process and file), its feature config and file info."""
+    def load(self) -> tuple[Any, Any, FeatureConfig, dict[str, Any]]:
+        """The network (cached per process and file), its batch-1 inference function
+        (:func:`~navkit.learning.networks.for_inference` in ``precision``), its feature config
+        and file info."""
         p = self.params
         path = self._weights_path()
         if not p.weights and not path.exists():
@@ -242,15 +246,11 @@ class _LearnedPlanner(Planner):
         if key not in _CACHE:
             model, feats, info = load_policy(path, network=p.network)
             # load_policy builds a new module: it can be changed in place
+            from navkit.learning.networks import for_inference, fuse_batchnorm
+
             if p.fuse:
-                from navkit.learning.networks import fuse_batchnorm
-
                 model = fuse_batchnorm(model)
-            if p.precision == "bfloat16":
-                import torch
-
-                model = model.to(memory_format=torch.channels_last)
-            _CACHE[key] = (model, feats, info)
+            _CACHE[key] = (model, for_inference(model, p.precision), feats, info)
         return _CACHE[key]
 
     def reset(self, robot: RobotSpec, goal: np.ndarray, *, seed: int | None = None) -> None:
@@ -260,7 +260,7 @@ class _LearnedPlanner(Planner):
 
             if torch.get_num_threads() != self.params.threads:
                 torch.set_num_threads(self.params.threads)
-        self.model_, self.features_, self.info_ = self.load()
+        self.model_, self.forward_, self.features_, self.info_ = self.load()
         if self.params.barn:
             self.features_ = dataclasses.replace(self.features_, fov="full",
                                                  lookahead=self.params.barn_lookahead)
@@ -273,9 +273,8 @@ class _LearnedPlanner(Planner):
         if self.params.barn:
             obs = self._barn_view(obs)
         flat = drlvo_features(obs, self.features_).flat()
-        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16,
-                                             enabled=self.params.precision == "bfloat16"):
-            mean = self.model_(torch.from_numpy(flat)[None])[0].float().numpy().astype(float)
+        with torch.no_grad():
+            mean = self.forward_(torch.from_numpy(flat)[None])[0].numpy().astype(float)
         std = np.exp(self.model_.log_std.detach().float().numpy().astype(float))
         a = mean + std * self.rng_.standard_normal(2) if self.params.sample else mean
         return np.clip(np.nan_to_num(a), -1.0, 1.0)
