@@ -67,8 +67,12 @@ def bench_inference(network: str, threads: int, repeats: int = 50,
 
     import torch
 
-    from navkit.learning.networks import (ActorCritic, count_parameters, for_inference,
-                                          fuse_batchnorm)
+    from navkit.learning.networks import (
+        ActorCritic,
+        count_parameters,
+        for_inference,
+        fuse_batchnorm,
+    )
 
     old = torch.get_num_threads()
     torch.set_num_threads(threads)

@@ -273,7 +273,9 @@ class DWAPlanner(Planner, name="dwa",
         angular_sim_granularity: float = Field(0.1, gt=0, description="largest turn between "
                                                "checked trajectory points [rad]")
         min_trans_vel: float = Field(0.1, ge=0, description="samples slower than this that also "
-                                     "turn slower than min_rot_vel are dropped [m/s]")
+                                     "turn slower than min_rot_vel are dropped (when that "
+                                     "drops them all, each limit is capped at what the "
+                                     "dynamic window reaches) [m/s]")
         min_rot_vel: float = Field(0.4, ge=0, description="see min_trans_vel [rad/s]")
         costmap_size: float = Field(4.0, gt=0, description="side of the square local costmap "
                                     "centred on the robot [m]")
@@ -326,6 +328,12 @@ class DWAPlanner(Planner, name="dwa",
         grid = np.stack(np.meshgrid(vs, ws, indexing="ij"), axis=-1).reshape(-1, 2)
         keep = (np.abs(grid[:, 0]) + 1e-9 >= p.min_trans_vel) | \
                (np.abs(grid[:, 1]) + 1e-9 >= p.min_rot_vel)
+        if not keep.any():
+            # from rest at a high control rate (20 Hz: 0.05 m/s reachable) the ROS minimum
+            # speeds would drop every sample: cap them at what the window reaches
+            min_v = min(p.min_trans_vel, max(abs(v_lo), abs(v_hi)))
+            min_w = min(p.min_rot_vel, max(abs(w_lo), abs(w_hi)))
+            keep = (np.abs(grid[:, 0]) + 1e-9 >= min_v) | (np.abs(grid[:, 1]) + 1e-9 >= min_w)
         samples = np.ascontiguousarray(grid[keep])
         totals, valid = score_samples(samples, p.sim_time, p.sim_granularity,
                                       p.angular_sim_granularity, cost, d_path, d_goal, d_front,

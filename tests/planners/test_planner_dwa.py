@@ -120,3 +120,15 @@ def test_dwa_respects_the_dynamic_window() -> None:
     assert 0.0 <= cmd.v <= 0.1 + TURTLEBOT2.acc_v * 0.2 + 1e-9
     assert abs(cmd.w) <= TURTLEBOT2.acc_w * 0.2 + 1e-9
     assert cmd.v == pytest.approx(0.3)  # the fastest sample on a clear straight path
+
+
+@pytest.mark.parametrize("dt", [0.05, 0.1, 0.2])
+def test_dwa_starts_from_rest_at_any_control_rate(dt: float) -> None:
+    """At 20 Hz the window from rest reaches 0.05 m/s and 0.1 rad/s, below the ROS minimum
+    speeds (0.1 m/s, 0.4 rad/s): the minimum is capped at the window, not every sample lost."""
+    planner = DWAPlanner()
+    planner.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    cmd = planner.act(synthetic_observation((0.0, 0.0, 0.0), (5.0, 0.0), twist=(0.0, 0.0),
+                                            dt=dt))
+    assert cmd.debug is not None and cmd.debug.fallback is None
+    assert cmd.v == pytest.approx(min(TURTLEBOT2.acc_v * dt, TURTLEBOT2.v_max))
