@@ -36,8 +36,9 @@ crowd most slots are out of reach (lobby, 35 pedestrians: one to four reachable 
 and mostly no reachable wall within the 2 s horizon), so the solver sees a much smaller
 problem: IPOPT gets one compiled NLP per count of pedestrian and of static slots on the ladder
 0, 1, 2, 4, ..., max (:func:`slot_ladder`; the reachable obstacles fill the smallest that
-holds them, the rest of its slots unused), OSQP switches the out-of-reach rows off (infinite
-bounds), step by step.
+holds them, the rest of its slots unused). OSQP keeps every row: switching out-of-reach rows
+off (infinite bounds) changes OSQP's per-row step sizes, and measured paired it was no faster
+(median 1.03x, mean 1.23x of the full QP).
 
 ``solver="ipopt"``: the nonlinear program, written with casadi's Opti stack and solved by
 IPOPT, warm-started from the previous solution shifted by one control period (primal and
@@ -354,12 +355,12 @@ class _OsqpBackend:
         lo = np.empty(self.n_rows)
         hi = np.empty(self.n_rows)
         lo[:3 * n] = hi[:3 * n] = lin.ravel()
-        peds, statics = scene.in_reach(max(abs(robot.v_min), robot.v_max), t)
+        active = (scene.radii > 0.0)[:, None]
         bound = scene.radii[:, None] + (normal * obst).sum(axis=2)
-        lo[self.r_obs:self.r_static] = np.where(peds, bound, -np.inf).ravel()
+        lo[self.r_obs:self.r_static] = np.where(active, bound, -np.inf).ravel()
         hi[self.r_obs:self.r_static] = np.inf
         lo[self.r_static:self.r_u] = -np.inf
-        hi[self.r_static:self.r_u] = np.where(statics, scene.offsets[:, None], np.inf).ravel()
+        hi[self.r_static:self.r_u] = np.repeat(scene.offsets, n)
         lo[self.r_u:self.r_rate:2], hi[self.r_u:self.r_rate:2] = robot.v_min, robot.v_max
         lo[self.r_u + 1:self.r_rate:2], hi[self.r_u + 1:self.r_rate:2] = -robot.w_max, robot.w_max
         v0, w0 = scene.twist
