@@ -48,12 +48,17 @@ def bench_planners(
     steps: int = typer.Option(100, "--steps", min=5, help="decisions per repeat"),
     repeats: int = typer.Option(3, "--repeats", min=1),
     peds: int = typer.Option(35, "--peds", min=0, help="tracked pedestrians"),
+    paired: bool = typer.Option(False, "--paired", help="replay the first planner's run with "
+                                "every planner's decisions interleaved; CPU time as a ratio "
+                                "to the first planner's"),
     fmt: str = typer.Option("table", "--format", help="table | json | csv"),
 ) -> None:
     """Decision time per planner (median, p99 [ms]) with 35 tracked pedestrians, one core."""
     import navkit.planners  # noqa: F401
     from navkit.planners.base import get_planner, parse_params
-    from navkit.planners.bench import bench_planners as run
+    from navkit.planners.bench import bench_paired, bench_planners
+
+    run = bench_paired if paired else bench_planners
 
     specs = []
     for item in planner:

@@ -104,3 +104,13 @@ def test_bench_planners_json_and_bad_names():
     assert all(r["decision_ms_median"] > 0 for r in rows)
     res = runner.invoke(app, ["bench", "planners", "-p", "dwaa"])
     assert res.exit_code == 2 and "Did you mean 'dwa'" in res.output
+
+
+def test_bench_planners_paired_gives_ratios_to_the_first():
+    res = runner.invoke(app, ["bench", "planners", "--paired", "-p", "dwa", "-p", "orca",
+                              "--steps", "6", "--repeats", "1", "--peds", "5", "--format",
+                              "json"])
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.stdout)
+    assert [r["planner"] for r in rows] == ["dwa", "orca"]
+    assert rows[0]["cpu_ratio_median"] == 1.0 and rows[1]["cpu_ratio_median"] > 0

@@ -3,8 +3,10 @@
 ``bench_planners()`` times ``Planner.act`` (wall clock, after warm-up), by default with each
 planner driving a robot across :class:`SyntheticLobby` (a 20 x 10 m hall with pillars and
 tables, 35 tracked pedestrians at N(1.34, 0.26) m/s, 1080-beam lidar over 270 degrees), or on
-given observations (a recorded episode). Run ``python -m navkit.planners.bench`` to print the
-table.
+given observations (a recorded episode). ``bench_paired()`` compares planners on one
+recorded sequence with their decisions interleaved, so that a slow spell of a shared machine
+hits every planner alike, and reports each one's CPU time as a ratio to the first planner's.
+``navkit bench planners`` prints the table (``--paired`` for :func:`bench_paired`).
 """
 
 from __future__ import annotations
@@ -106,6 +108,86 @@ def _label(name: str, params: Mapping[str, Any]) -> str:
     return f"{name}[{','.join(f'{k}={v}' for k, v in params.items())}]"
 
 
+def _make(spec: str | tuple[str, Mapping[str, Any]]) -> tuple[str, Any]:
+    name, params = (spec, {}) if isinstance(spec, str) else (spec[0], dict(spec[1]))
+    return _label(name, params), get_planner(name)(params)
+
+
+def _timed_act(planner: Any, obs: Observation) -> tuple[Any, float, float]:
+    """(command, wall ms, this process's CPU ms) of one decision."""
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    cmd = planner.act(obs)
+    return (cmd, 1000.0 * (time.perf_counter() - t0), 1000.0 * (time.process_time() - c0))
+
+
+def bench_paired(planners: Sequence[str | tuple[str, Mapping[str, Any]]], repeats: int = 3,
+                 steps: int = 100, n_pedestrians: int = 35, warmup: int = 5,
+                 seed: int = 0) -> list[dict[str, Any]]:
+    """Decision times of planners side by side, as ratios to the first one (the baseline).
+
+    The first planner drives a :class:`SyntheticLobby` (seeded crowd of ``n_pedestrians``)
+    for ``steps`` decisions and the observations are recorded; then, ``repeats`` times, every
+    planner is reset and the recording replayed with the planners' decisions interleaved
+    (observation 1 to every planner, then observation 2, ...), each planner keeping its own
+    warm start. The first ``warmup`` decisions of the first repeat are not timed. Rows: the
+    fields of :func:`bench_planners` plus ``cpu_ratio_median`` and ``cpu_ratio_mean`` (CPU
+    time over the baseline's), and ``max_dv`` [m/s] and ``max_dw`` [rad/s], the largest
+    difference of the commands from the baseline's on the same observation.
+    """
+    if not planners:
+        raise ValueError("bench_paired needs at least one planner (the first is the baseline)")
+    made = [_make(spec) for spec in planners]
+    lobby = SyntheticLobby(n_pedestrians, seed)
+    obs = lobby.observation()
+    base = made[0][1]
+    base.reset(obs.robot, _map_goal(obs), seed=seed)
+    recorded = []
+    for _ in range(steps):
+        recorded.append(obs)
+        cmd = base.act(obs)
+        lobby.step(cmd.v, cmd.w)
+        obs = lobby.observation()
+    k = len(made)
+    wall: list[list[float]] = [[] for _ in made]
+    cpu: list[list[float]] = [[] for _ in made]
+    commands: list[list[tuple[float, float]]] = [[] for _ in made]
+    fallbacks = [0] * k
+    try:
+        for r in range(repeats):
+            for _, planner in made:
+                planner.reset(recorded[0].robot, _map_goal(recorded[0]), seed=seed)
+            for i, o in enumerate(recorded):
+                for j, (_, planner) in enumerate(made):
+                    cmd, w_ms, c_ms = _timed_act(planner, o)
+                    if r > 0 or i >= warmup:
+                        wall[j].append(w_ms)
+                        cpu[j].append(c_ms)
+                        commands[j].append((cmd.v, cmd.w))
+                        fallbacks[j] += int(cmd.debug is not None
+                                            and cmd.debug.fallback is not None)
+    finally:
+        for _, planner in made:
+            planner.close()
+    c0 = np.array(cpu[0])
+    u0 = np.array(commands[0])
+    rows = []
+    for j, (label, _) in enumerate(made):
+        t, c, u = np.array(wall[j]), np.array(cpu[j]), np.array(commands[j])
+        rows.append({"planner": label,
+                     "decision_ms_median": float(np.median(t)),
+                     "decision_ms_p99": float(np.percentile(t, 99)),
+                     "decision_ms_mean": float(np.mean(t)),
+                     "cpu_ms_median": float(np.median(c)),
+                     "cpu_ms_p99": float(np.percentile(c, 99)),
+                     "decisions": len(t), "fallbacks": fallbacks[j],
+                     "cpu_ratio_median": float(np.median(c) / np.median(c0)),
+                     "cpu_ratio_mean": float(np.mean(c) / np.mean(c0)),
+                     "max_dv": float(np.abs(u[:, 0] - u0[:, 0]).max()),
+                     "max_dw": float(np.abs(u[:, 1] - u0[:, 1]).max())})
+    return rows
+
+
 def bench_planners(planners: Sequence[str | tuple[str, Mapping[str, Any]]] = DEFAULT_PLANNERS,
                    observations: Sequence[Observation] | None = None, repeats: int = 3,
                    steps: int = 100, n_pedestrians: int = 35, warmup: int = 5,
@@ -126,8 +208,7 @@ def bench_planners(planners: Sequence[str | tuple[str, Mapping[str, Any]]] = DEF
     """
     results = []
     for spec in planners:
-        name, params = (spec, {}) if isinstance(spec, str) else (spec[0], dict(spec[1]))
-        planner = get_planner(name)(params)
+        label, planner = _make(spec)
         times: list[float] = []
         cpu: list[float] = []
         fallbacks = 0
@@ -140,11 +221,7 @@ def bench_planners(planners: Sequence[str | tuple[str, Mapping[str, Any]]] = DEF
                 obs: Observation | None = first
                 i = 0
                 while obs is not None:
-                    c0 = time.process_time()
-                    t0 = time.perf_counter()
-                    cmd = planner.act(obs)
-                    elapsed = 1000.0 * (time.perf_counter() - t0)
-                    used = 1000.0 * (time.process_time() - c0)
+                    cmd, elapsed, used = _timed_act(planner, obs)
                     if r > 0 or i >= warmup:
                         times.append(elapsed)
                         cpu.append(used)
@@ -161,7 +238,7 @@ def bench_planners(planners: Sequence[str | tuple[str, Mapping[str, Any]]] = DEF
             planner.close()
         t = np.array(times) if times else np.full(1, np.nan)
         c = np.array(cpu) if cpu else np.full(1, np.nan)
-        results.append({"planner": _label(name, params),
+        results.append({"planner": label,
                         "decision_ms_median": float(np.median(t)),
                         "decision_ms_p99": float(np.percentile(t, 99)),
                         "decision_ms_mean": float(np.mean(t)),

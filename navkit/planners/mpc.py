@@ -433,6 +433,10 @@ class MPCPlanner(Planner, name="mpc",
                                        "violation s_j [1/m^2]")
         max_iterations: int | None = Field(None, ge=1, description="solver iteration limit; "
                                            "None: 100 for IPOPT, 2000 for OSQP [-]")
+        prune_unreachable: bool = Field(True, description="IPOPT: leave out the obstacles "
+                                        "that cannot bind within the horizon (the solution is "
+                                        "unchanged, the NLP smaller); False: every slot in "
+                                        "every solve [-]")
         precompile: bool = Field(True, description="IPOPT: build the NLP for every ladder "
                                  "of reachable-obstacle counts at the first reset (about 2.5 s "
                                  "per parameter set and process) so that no decision waits "
@@ -448,7 +452,7 @@ class MPCPlanner(Planner, name="mpc",
         self.times_ = p.step * np.arange(1, self.n_ + 1)
         if p.solver == "ipopt":
             # one NLP per ladder of reachable-obstacle counts, picked at each decision
-            if p.precompile:
+            if p.precompile and p.prune_unreachable:
                 for mp in slot_ladder(p.max_pedestrians):
                     for ms in slot_ladder(p.max_static):
                         _ipopt_backend(p, robot, self.n_, mp, ms)
@@ -472,7 +476,7 @@ class MPCPlanner(Planner, name="mpc",
                                  np.clip(guess[:, 1], -robot.w_max, robot.w_max)])
         start = time.perf_counter()
         backend = self.backend_
-        if p.solver == "ipopt":
+        if p.solver == "ipopt" and p.prune_unreachable:
             peds, statics = scene.in_reach(max(abs(robot.v_min), robot.v_max), self.times_)
             near_p = np.flatnonzero(peds.any(axis=1))
             near_s = np.flatnonzero(statics.any(axis=1))

@@ -212,3 +212,12 @@ def test_a_crowd_out_of_reach_is_ignored_and_a_near_one_is_not() -> None:
     planner.act(synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0), pedestrians=near,
                                       twist=(0.3, 0.0)))
     assert planner.backend_ is _ipopt_backend(planner.params, TURTLEBOT2, 20, 1, 0)
+
+
+def test_without_pruning_every_slot_is_in_the_nlp() -> None:
+    planner = MPCPlanner(time_budget_ms=None, prune_unreachable=False)
+    planner.reset(TURTLEBOT2, np.array([6.0, 0.0]), seed=0)
+    planner.act(synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0), twist=(0.3, 0.0)))
+    p = planner.params
+    assert planner.backend_ is _ipopt_backend(p, TURTLEBOT2, 20, p.max_pedestrians,
+                                              p.max_static)
