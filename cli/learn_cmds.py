@@ -124,6 +124,34 @@ def train_cnn_cmd(out: Path = _OUT, network: str = _NETWORK,
                f"{best.get('epoch')} success {best.get('success')}; {out / 'cnn' / 'best.pt'}")
 
 
+@train_app.command("dagger")
+def train_dagger_cmd(out: Path = _OUT,
+                     rounds: int = typer.Option(3, "--rounds", min=1),
+                     episodes: int = typer.Option(40, "--episodes", min=1,
+                                                  help="learner-driven episodes per round"),
+                     epochs: int = typer.Option(2, "--epochs", min=1,
+                                                help="fine-tuning epochs per round"),
+                     workers: int = typer.Option(2, "--workers", min=1,
+                                                 help="collection processes"),
+                     threads: int = typer.Option(1, "--threads", min=1,
+                                                 help="torch threads of the fine-tuning"),
+                     ) -> None:
+    """DAgger rounds on the CNN in --out: the CNN drives, the expert labels, the CNN is
+    fine-tuned; its best.pt is replaced only by a round that beats it on held-aside seeds."""
+    from navkit.learning.train import DaggerConfig, train_dagger
+
+    cfg = DaggerConfig(rounds=rounds, episodes=episodes, epochs=epochs)
+    with _Progress() as prog:
+        res = guarded(lambda: train_dagger(out, cfg, workers=workers, progress=prog,
+                                           threads=threads))
+    for r in res["rounds"]:
+        typer.echo(f"round {r['round']}: {r['samples']} new samples ({r['samples_total']} in "
+                   f"all), success {r['best']['success']:.2f}"
+                   f"{' (new best)' if r['replaced_best'] else ''}")
+    typer.echo(f"dagger: selected success {res['selected']['success']:.2f}; "
+               f"{out / 'cnn' / 'best.pt'}")
+
+
 def _ppo(kind: str, out: Path, network: str, steps: int, budget_min: float | None,
          n_envs: int, n_epochs: int, resume: bool) -> None:
     from navkit.learning.train import train_ppo
@@ -177,6 +205,8 @@ def train_all(out: Path = _OUT, network: str = _NETWORK,
               workers: int = typer.Option(2, "--workers", min=1, help="demo processes"),
               epochs: int = typer.Option(6, "--epochs", min=1, help="CNN epochs"),
               cnn_budget_min: float | None = typer.Option(20.0, "--cnn-budget-min"),
+              dagger_rounds: int = typer.Option(3, "--dagger-rounds", min=0,
+                                                help="DAgger rounds after the CNN (0: none)"),
               steps: int = _STEPS,
               ppo_budget_min: float | None = typer.Option(35.0, "--ppo-budget-min"),
               ppo_epochs: int = _EPOCHS,
@@ -185,14 +215,15 @@ def train_all(out: Path = _OUT, network: str = _NETWORK,
               do_ship: bool = typer.Option(True, "--ship/--no-ship", help="copy the weights "
                                            "into the package when done"),
               resume: bool = _RESUME) -> None:
-    """The whole pipeline: demos, cnn (shipped at once), drlvo and drl, shipping."""
+    """The whole pipeline: demos, cnn, DAgger rounds (the CNN shipped then), drlvo and drl,
+    shipping."""
     from navkit.learning.train import run_all
 
     with _Progress() as prog:
         times = guarded(lambda: run_all(
             out, episodes, workers, _cnn_config(network, epochs, cnn_budget_min),
             _ppo_config(network, steps, ppo_budget_min, 1, ppo_epochs), parallel_ppo=parallel,
-            resume=resume, progress=prog, do_ship=do_ship))
+            resume=resume, progress=prog, do_ship=do_ship, dagger_rounds=dagger_rounds))
     typer.echo("stage times: " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()))
 
 

@@ -57,17 +57,26 @@ class EpisodeResult:
 
 def run_episode(env: DRLVOEnv, planner: Planner, seed: int, *, privileged: bool = False,
                 noise: tuple[float, float] = (0.0, 0.0), noise_tau: float = 0.5,
-                record: Callable[[DRLVOFeatures, np.ndarray], None] | None = None
+                record: Callable[[DRLVOFeatures, np.ndarray], None] | None = None,
+                labeller: Planner | None = None, labeller_share: float = 0.0
                 ) -> EpisodeResult:
     """One episode of ``env`` (reset with ``seed``) driven by ``planner``.
 
     ``noise`` (std of a0, std of a1, normalised units) perturbs the executed action with an
     Ornstein-Uhlenbeck process of time constant ``noise_tau`` [s]; ``record(features,
     clean_action)`` is called before each step with the learner's features.
+
+    With a ``labeller`` (DAgger: Ross, Gordon & Bagnell, "A Reduction of Imitation Learning
+    and Structured Prediction to No-Regret Online Learning", AISTATS 2011), the labeller acts
+    at every step on the privileged observation and ``record`` receives its action, while the
+    action executed is the planner's, or the labeller's with probability ``labeller_share``
+    (the mixture's beta), so that the labels cover the states the planner itself drives into.
     """
     env.reset(seed=seed)
     spec = env.robot_spec
     planner.reset(spec, env.goal_, seed=seed)
+    if labeller is not None:
+        labeller.reset(spec, env.goal_, seed=seed)
     rng = np.random.default_rng([seed, 7])
     ou = np.zeros(2)
     alpha = math.exp(-env.sim.dt / noise_tau)
@@ -88,8 +97,14 @@ def run_episode(env: DRLVOEnv, planner: Planner, seed: int, *, privileged: bool 
         if cmd.debug is not None and cmd.debug.fallback:
             fallbacks += 1
         action = command_to_action(cmd.v, cmd.w, spec.v_max, spec.w_max)
+        label = action
+        if labeller is not None:
+            told = labeller.act(env.privileged_observation())
+            label = command_to_action(told.v, told.w, spec.v_max, spec.w_max)
+            if rng.random() < labeller_share:
+                action = label
         if record is not None:
-            record(drlvo_features(env.observation_, env.feature_config), action)
+            record(drlvo_features(env.observation_, env.feature_config), label)
         if noisy:
             ou = alpha * ou + math.sqrt(1.0 - alpha * alpha) * sigma * rng.standard_normal(2)
             action = np.clip(action + ou, -1.0, 1.0).astype(np.float32)
@@ -147,6 +162,10 @@ class DemoConfig:
     task: dict[str, Any] = field(default_factory=dict)
     """TaskConfig overrides (world, peds, max_steps...; default: lobby, 34 pedestrians)"""
     expert: dict[str, Any] = field(default_factory=dict)
+    learner: str | None = None
+    """DAgger: a CNN weight file that drives the episodes while the expert labels them"""
+    expert_share: float = 0.0
+    """DAgger: probability that a step executes the expert's action instead of the learner's"""
 
 
 class DemoBuffer:
@@ -265,14 +284,23 @@ def _collect_shard(args: tuple[DemoConfig, int, int, str]) -> dict[str, Any]:
     cfg, first, count, out = args
     env = DRLVOEnv(**cfg.task)
     expert = ExpertPlanner(**cfg.expert)
+    learner = None
+    if cfg.learner is not None:
+        from navkit.learning.policies import CNNPlanner
+
+        learner = CNNPlanner(weights=cfg.learner)
     buf = DemoBuffer()
     results = []
     for k in range(count):
         seed = cfg.seed + first + k
         buf.current_episode = first + k
         noisy = ((first + k) * 0.618034) % 1.0 < cfg.noisy_share
-        res = run_episode(env, expert, seed, privileged=True,
-                          noise=cfg.noise if noisy else (0.0, 0.0), record=buf.add)
+        noise = cfg.noise if noisy else (0.0, 0.0)
+        if learner is None:
+            res = run_episode(env, expert, seed, privileged=True, noise=noise, record=buf.add)
+        else:
+            res = run_episode(env, learner, seed, noise=noise, record=buf.add,
+                              labeller=expert, labeller_share=cfg.expert_share)
         results.append(res.as_dict() | {"noisy": noisy})
     np.savez(out, **buf.arrays())
     return {"file": out, "samples": len(buf), "episodes": results}

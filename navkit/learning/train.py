@@ -11,6 +11,10 @@ Stages (``navkit train demos|cnn|drlvo|drl|all``), each checkpointed and resumab
    (:class:`~navkit.learning.networks.ActorCritic`), so that PPO starts from exactly this
    behaviour. The epoch kept is the one with the best closed-loop success on held-aside
    evaluation seeds (validation MSE breaks ties).
+   ``dagger``: rounds of DAgger (Ross, Gordon & Bagnell, AISTATS 2011) on that CNN: the CNN
+   drives, the privileged expert labels the states it reaches, and the CNN is fine-tuned on
+   everything collected; a round's network replaces the CNN only if it does better on the
+   held-aside seeds (:func:`train_dagger`).
 3. ``drlvo`` / ``drl``: stable-baselines3 PPO with the original's fine-tuning settings (one
    environment, n_steps 512, batch 128, 10 epochs, lr 5e-5 constant, gamma 0.99, GAE 0.95,
    clip 0.2, no entropy bonus, value coefficient 0.5, max grad norm 0.5), starting from the
@@ -142,21 +146,31 @@ def _lr_at(cfg: CNNConfig, epoch: int) -> float:
 
 
 def train_cnn(out: Path, cfg: CNNConfig | None = None, resume: bool = True,
-              progress: Progress = _noop, threads: int | None = None) -> dict[str, Any]:
-    """Train the CNN on the demonstrations in ``out/demos``; writes ``out/cnn``."""
+              progress: Progress = _noop, threads: int | None = None,
+              stage: Path | None = None, demo_dirs: list[Path] | None = None,
+              init: Path | None = None) -> dict[str, Any]:
+    """Train the CNN on the demonstrations in ``out/demos``; writes ``out/cnn``.
+
+    ``stage`` (folder), ``demo_dirs`` (demonstration folders) and ``init`` (a CNN weight file
+    to start from instead of a fresh network) serve the DAgger rounds of
+    :func:`train_dagger`."""
     import torch
 
     from navkit.learning.networks import ActorCritic
+    from navkit.learning.policies import load_policy
 
     cfg = cfg or CNNConfig()
     if threads:
         torch.set_num_threads(threads)
-    stage = out / "cnn"
+    stage = stage or out / "cnn"
     stage.mkdir(parents=True, exist_ok=True)
-    ds = DemoSet.load(demo_files(out / "demos"))
+    ds = DemoSet.load([f for d in (demo_dirs or [out / "demos"]) for f in demo_files(d)])
     train_idx, val_idx = ds.split(cfg.val_share, cfg.seed)
     torch.manual_seed(cfg.seed)
     model = ActorCritic(cfg.network, critic=False)
+    if init is not None:
+        start, _, _ = load_policy(init, network=cfg.network, check_manifest=False)
+        model.load_state_dict(start.state_dict(), strict=False)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     rng = np.random.default_rng(cfg.seed)
     state: dict[str, Any] = {"epoch": 0, "batch": 0, "wall_s": 0.0, "history": [],
@@ -251,6 +265,90 @@ def train_cnn(out: Path, cfg: CNNConfig | None = None, resume: bool = True,
               "samples_seen": state["samples_seen"]}
     (stage / "summary.json").write_text(json.dumps(result, indent=1))
     return result
+
+
+# --- stage 2b: DAgger rounds on the CNN ----------------------------------------------------
+@dataclass
+class DaggerConfig:
+    rounds: int = 3
+    episodes: int = 40
+    """learner-driven episodes per round, labelled by the privileged expert"""
+    expert_share: float = 0.5
+    """beta of round 1 (the probability of executing the expert's action); halved each round"""
+    epochs: int = 2
+    """fine-tuning epochs per round on every demonstration collected so far"""
+    lr: float = 3e-4
+    eval_episodes: int = 32
+    seed: int = 1_500_000
+    """first episode seed of round 1 (rounds use disjoint seed blocks)"""
+    task: dict[str, Any] = field(default_factory=dict)
+    """TaskConfig overrides of the collection and evaluation environments"""
+
+
+def train_dagger(out: Path, cfg: DaggerConfig | None = None, workers: int = 1,
+                 progress: Progress = _noop, threads: int | None = None) -> dict[str, Any]:
+    """DAgger (Ross, Gordon & Bagnell, AISTATS 2011) on the CNN of ``out/cnn``: each round,
+    the current best CNN drives ``episodes`` episodes (executing the expert's action with
+    probability ``expert_share / 2**(round - 1)``), the privileged expert labels every state,
+    and the CNN is fine-tuned from its current weights on all demonstrations so far. A
+    round's network replaces ``out/cnn/best.pt`` only if it beats it on the held-aside seeds
+    (``eval_episodes`` of them; the incumbent is re-evaluated on the same seeds first), so the
+    shipped CNN and PPO's starting point are never worse there. Resumable by round (the
+    collection by shard, the fine-tuning by checkpoint); writes ``out/cnn/dagger``."""
+    cfg = cfg or DaggerConfig()
+    root = out / "cnn" / "dagger"
+    root.mkdir(parents=True, exist_ok=True)
+    state_path = root / "state.json"
+    state: dict[str, Any] = json.loads(state_path.read_text()) if state_path.exists() else {}
+    seeds = eval_seeds(cfg.eval_episodes)
+    env = DRLVOEnv(**cfg.task)
+    best_file = out / "cnn" / "best.pt"
+    if "incumbent" not in state:
+        state["incumbent"] = evaluate_weights(best_file, "cnn", seeds, env)
+        state["rounds"] = []
+        state_path.write_text(json.dumps(state, indent=1))
+    t0 = time.perf_counter()
+    for r in range(len(state["rounds"]), cfg.rounds):
+        rdir = root / f"round-{r + 1}"
+        rdir.mkdir(exist_ok=True)
+        learner = rdir / "learner.pt"
+        if not learner.exists():
+            shutil.copyfile(best_file, learner)
+        share = cfg.expert_share / 2 ** r
+        demo_cfg = DemoConfig(episodes=cfg.episodes, seed=cfg.seed + 100_000 * r,
+                              noisy_share=0.0, learner=str(learner), expert_share=share,
+                              task=dict(cfg.task))
+        collected = collect_demos(rdir / "demos", demo_cfg, workers=workers,
+                                  progress=lambda d, n, r=r: progress(
+                                      d, n, f"dagger round {r + 1} (episodes)"))
+        eps = [e for sh in collected["shards"] for e in sh["episodes"]]
+        dirs = [out / "demos"] + [root / f"round-{k + 1}" / "demos" for k in range(r + 1)]
+        tuned = train_cnn(out, CNNConfig(epochs=cfg.epochs, lr=cfg.lr, drops=(0.5, 1.0),
+                                         eval_episodes=cfg.eval_episodes, task=cfg.task),
+                          progress=progress, threads=threads, stage=rdir / "cnn",
+                          demo_dirs=dirs, init=learner)
+        best = tuned["best"]
+        incumbent = state["incumbent"]
+        better = (best["success"], -best["collision"]) > (incumbent["success"],
+                                                          -incumbent["collision"])
+        if better:
+            shutil.copyfile(rdir / "cnn" / "best.pt", best_file)
+            state["incumbent"] = {k: v for k, v in best.items() if k in incumbent}
+        state["rounds"].append({
+            "round": r + 1, "expert_share": share, "episodes": len(eps),
+            "samples": collected["samples"],
+            "learner_success_while_collecting": float(np.mean([e["success"] for e in eps])),
+            "samples_total": tuned["samples"], "best": best, "replaced_best": better})
+        state["wall_s"] = state.get("wall_s", 0.0) + time.perf_counter() - t0
+        t0 = time.perf_counter()
+        state_path.write_text(json.dumps(state, indent=1))
+        _log(root / "log.jsonl", state["rounds"][-1])
+    summary_path = out / "cnn" / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    summary["dagger"] = {"config": asdict(cfg), "rounds": state["rounds"],
+                         "wall_s": state.get("wall_s"), "selected": state["incumbent"]}
+    summary_path.write_text(json.dumps(summary, indent=1))
+    return summary["dagger"]
 
 
 # --- stage 3: PPO --------------------------------------------------------------------------
@@ -578,6 +676,16 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
             entry["steps"] = {"gradient_samples": summary.get("samples_seen"),
                               "epochs_done": summary.get("epochs_done"),
                               "demo_samples": summary.get("samples")}
+            dagger = summary.get("dagger")
+            if dagger and any(r["replaced_best"] for r in dagger["rounds"]):
+                entry["selected_by"] = dagger["selected"]
+            if dagger:
+                entry["dagger"] = {"config": dagger["config"], "wall_s": dagger["wall_s"],
+                                   "rounds": [{k: r[k] for k in ("round", "expert_share",
+                                                                 "samples", "samples_total",
+                                                                 "replaced_best")}
+                                              | {"success": r["best"]["success"]}
+                                              for r in dagger["rounds"]]}
         else:
             best = summary.get("best") or {}
             entry["steps"] = {"ppo_env_steps_total": summary.get("steps"),
@@ -592,9 +700,10 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
 
 def run_all(out: Path, demo_episodes: int, demo_workers: int, cnn: CNNConfig,
             ppo: PPOConfig, parallel_ppo: bool = True, resume: bool = True,
-            progress: Progress = _noop, do_ship: bool = True) -> dict[str, Any]:
-    """Every stage in order: demos, cnn (shipped at once), then drlvo and drl (in two
-    processes when ``parallel_ppo``), then shipping."""
+            progress: Progress = _noop, do_ship: bool = True,
+            dagger_rounds: int = 3) -> dict[str, Any]:
+    """Every stage in order: demos, cnn, ``dagger_rounds`` DAgger rounds (the CNN shipped
+    then), then drlvo and drl (in two processes when ``parallel_ppo``), then shipping."""
     out.mkdir(parents=True, exist_ok=True)
     times: dict[str, Any] = {}
     t = time.perf_counter()
@@ -603,6 +712,11 @@ def run_all(out: Path, demo_episodes: int, demo_workers: int, cnn: CNNConfig,
     t = time.perf_counter()
     train_cnn(out, cnn, resume=resume, progress=progress, threads=1)
     times["cnn_s"] = time.perf_counter() - t
+    if dagger_rounds:
+        t = time.perf_counter()
+        train_dagger(out, DaggerConfig(rounds=dagger_rounds), workers=demo_workers,
+                     progress=progress, threads=1)
+        times["dagger_s"] = time.perf_counter() - t
     if do_ship:
         ship(out, ("cnn",))
     t = time.perf_counter()
@@ -647,6 +761,6 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["CNNConfig", "DEFAULT_OUT", "PPOConfig", "actor_critic_into_sb3",
+__all__ = ["CNNConfig", "DEFAULT_OUT", "DaggerConfig", "PPOConfig", "actor_critic_into_sb3",
            "eval_seeds", "evaluate_weights", "run_all", "sb3_to_actor_critic", "ship",
-           "stage_demos", "train_cnn", "train_ppo", "warm_up_critic"]
+           "stage_demos", "train_cnn", "train_dagger", "train_ppo", "warm_up_critic"]

@@ -121,3 +121,30 @@ def test_make_by_module_path(tiny_task):
     env = gym.make("navkit.learning.env:navkit/DRLVO-v0", **tiny_task)
     assert env.unwrapped.task.peds == tiny_task["peds"]
     env.close()
+
+
+def test_dagger_episode_executes_the_planner_and_records_the_labeller(tiny_task):
+    from navkit.learning.demos import run_episode
+    from navkit.learning.env import command_to_action
+    from navkit.planners.base import Command, Planner
+
+    class Constant(Planner):
+        twist = (0.0, 0.0)
+
+        def act(self, obs):
+            return Command(*self.twist)
+
+    class Slow(Constant):
+        twist = (0.1, 0.0)
+
+    class Turning(Constant):
+        twist = (0.3, 0.5)
+
+    env = DRLVOEnv(**tiny_task)
+    labels = []
+    res = run_episode(env, Slow(), 5, labeller=Turning(),
+                      record=lambda f, a: labels.append(a))
+    assert labels and all(np.allclose(a, command_to_action(0.3, 0.5, 0.5, 2.0)) for a in labels)
+    assert res.mean_speed_mps <= 0.1 + 1e-6 and res.mean_abs_w < 1e-6  # the planner drove
+    mixed = run_episode(env, Slow(), 5, labeller=Turning(), labeller_share=1.0)
+    assert mixed.mean_abs_w > 0.1  # with share 1 the labeller's actions are executed

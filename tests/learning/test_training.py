@@ -62,3 +62,28 @@ def test_tiny_pipeline_trains_and_resumes(tmp_path):
     assert man["files"]["drlvo-compact.pt"]["steps"]["ppo_env_steps_total"] >= 256
     for p in shipped:
         load_policy(p)  # hash and architecture check out
+
+
+@pytest.mark.slow
+def test_dagger_rounds_label_the_learners_states_and_resume(tmp_path):
+    from navkit.learning.demos import DemoSet, demo_files
+    from navkit.learning.train import CNNConfig, DaggerConfig, stage_demos, train_cnn, train_dagger
+
+    out = tmp_path / "run"
+    stage_demos(out, 2, 1, task=TASK)
+    train_cnn(out, CNNConfig(epochs=1, eval_episodes=1, task=TASK))
+    cfg = DaggerConfig(rounds=1, episodes=2, epochs=1, eval_episodes=1, task=TASK)
+    first = train_dagger(out, cfg)
+    assert [r["round"] for r in first["rounds"]] == [1]
+    r1 = first["rounds"][0]
+    assert r1["episodes"] == 2 and r1["samples"] > 0 and r1["expert_share"] == 0.5
+    base = len(DemoSet.load(demo_files(out / "demos")))
+    assert r1["samples_total"] == base + r1["samples"]  # fine-tuned on everything so far
+    second = train_dagger(out, dataclasses.replace(cfg, rounds=2))  # resumes: one more round
+    assert [r["round"] for r in second["rounds"]] == [1, 2]
+    assert second["rounds"][1]["expert_share"] == 0.25
+    assert second["rounds"][1]["samples_total"] == base + r1["samples"] + \
+        second["rounds"][1]["samples"]
+    summary = json.loads((out / "cnn" / "summary.json").read_text())
+    assert [(r["round"], r["samples"]) for r in summary["dagger"]["rounds"]] == \
+        [(r["round"], r["samples"]) for r in second["rounds"]]
