@@ -205,8 +205,9 @@ def train_all(out: Path = _OUT, network: str = _NETWORK,
               workers: int = typer.Option(2, "--workers", min=1, help="demo processes"),
               epochs: int = typer.Option(6, "--epochs", min=1, help="CNN epochs"),
               cnn_budget_min: float | None = typer.Option(20.0, "--cnn-budget-min"),
-              dagger_rounds: int = typer.Option(3, "--dagger-rounds", min=0,
-                                                help="DAgger rounds after the CNN (0: none)"),
+              dagger_rounds: int = typer.Option(0, "--dagger-rounds", min=0,
+                                                help="DAgger rounds after the CNN (0: none; "
+                                                "see docs/learning.md for what they gave)"),
               steps: int = _STEPS,
               ppo_budget_min: float | None = typer.Option(35.0, "--ppo-budget-min"),
               ppo_epochs: int = _EPOCHS,
@@ -215,8 +216,8 @@ def train_all(out: Path = _OUT, network: str = _NETWORK,
               do_ship: bool = typer.Option(True, "--ship/--no-ship", help="copy the weights "
                                            "into the package when done"),
               resume: bool = _RESUME) -> None:
-    """The whole pipeline: demos, cnn, DAgger rounds (the CNN shipped then), drlvo and drl,
-    shipping."""
+    """The whole pipeline: demos, cnn (and optional DAgger rounds; the CNN shipped then),
+    drlvo and drl, shipping."""
     from navkit.learning.train import run_all
 
     with _Progress() as prog:

@@ -701,7 +701,7 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
 def run_all(out: Path, demo_episodes: int, demo_workers: int, cnn: CNNConfig,
             ppo: PPOConfig, parallel_ppo: bool = True, resume: bool = True,
             progress: Progress = _noop, do_ship: bool = True,
-            dagger_rounds: int = 3) -> dict[str, Any]:
+            dagger_rounds: int = 0) -> dict[str, Any]:
     """Every stage in order: demos, cnn, ``dagger_rounds`` DAgger rounds (the CNN shipped
     then), then drlvo and drl (in two processes when ``parallel_ppo``), then shipping."""
     out.mkdir(parents=True, exist_ok=True)
