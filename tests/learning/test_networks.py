@@ -15,6 +15,7 @@ from navkit.learning.networks import (  # noqa: E402
     LinearHeadCNN,
     MaxPool3,
     count_parameters,
+    for_inference,
     fuse_batchnorm,
     network_spec,
 )
@@ -99,3 +100,19 @@ def test_fused_batchnorm_same_outputs():
 def test_unknown_network():
     with pytest.raises(ValueError, match="unknown network 'huge'"):
         ActorCritic("huge")
+
+
+def test_for_inference_in_bfloat16_is_close_to_float32():
+    torch.manual_seed(0)
+    model = ActorCritic("compact").eval()
+    x = torch.rand(1, 19202) * 2 - 1
+    with torch.no_grad():
+        full = model(x)
+        assert for_inference(model, "float32") is model
+        half = for_inference(copy.deepcopy(model), "bfloat16")(x)
+    assert half.dtype == torch.float32 and half.shape == full.shape
+    assert torch.allclose(half, full, atol=0.05)
+    with pytest.raises(ValueError, match="unknown precision"):
+        for_inference(model, "float16")
+    with pytest.raises(ValueError, match="eval mode"):
+        for_inference(ActorCritic("compact").train(), "bfloat16")
