@@ -111,7 +111,8 @@ def test_for_inference_in_bfloat16_is_close_to_float32():
         assert for_inference(model, "float32") is model
         half = for_inference(copy.deepcopy(model), "bfloat16")(x)
     assert half.dtype == torch.float32 and half.shape == full.shape
-    assert torch.allclose(half, full, atol=0.05)
+    assert full.abs().min() > 0.01  # outputs of this seed are not ~0, so the bound means something
+    assert torch.allclose(half, full, atol=2e-3)
     with pytest.raises(ValueError, match="unknown precision"):
         for_inference(model, "float16")
     with pytest.raises(ValueError, match="eval mode"):
