@@ -128,7 +128,9 @@ class CNNConfig:
     drops: tuple[float, float] = (0.5, 0.85)
     """learning rate to 3e-4 after this share of the epochs, to 3e-5 after the second"""
     val_share: float = 0.1
-    eval_episodes: int = 16
+    eval_episodes: int = 32
+    """held-aside episodes per epoch evaluation (16 give a standard error of about 0.12 on a
+    success rate near 0.4: too coarse to tell epochs apart)"""
     checkpoint_every: int = 200
     """batches between checkpoints"""
     seed: int = 0
@@ -370,7 +372,7 @@ class PPOConfig:
     separate_critic: bool = True
     n_envs: int = 1
     eval_every: int = 5120
-    eval_episodes: int = 16
+    eval_episodes: int = 32
     critic_warmup_steps: int = 2048
     spin_w: float = 1.2
     spin_v: float = 0.1
