@@ -91,6 +91,9 @@ class EvalConfig(BaseModel):
     planner: str = Field(description="planner name or module:Class")
     planner_params: dict[str, Any] = Field(default_factory=dict,
                                            description="the planner's full, validated Params")
+    planner_data: dict[str, str] = Field(default_factory=dict,
+                                         description="digests of the planner's data, e.g. "
+                                         "its weight file's sha256 (Planner.data_digest)")
     world: str = Field(description="built-in world name or scenario file")
     world_digest: str = Field(description="hash of the scenario's content")
     peds: int = Field(ge=0, description="crowd size")
@@ -109,7 +112,10 @@ class EvalConfig(BaseModel):
         return self
 
     def canonical_json(self) -> str:
-        return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        data = self.model_dump(mode="json")
+        if not data["planner_data"]:  # planners without data keep the ids they always had
+            del data["planner_data"]
+        return json.dumps(data, sort_keys=True, separators=(",", ":"))
 
     @property
     def run_id(self) -> str:

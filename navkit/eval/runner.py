@@ -88,7 +88,9 @@ def prepare(planner: str, world: str, peds: int | None = None, perception: str =
     except PlannerParamsError as exc:
         raise EvalError(str(exc)) from None
     try:
-        cls(p).close()
+        built = cls(p)
+        data = built.data_digest()
+        built.close()
     except Exception as exc:  # noqa: BLE001 - a planner that cannot even be built
         raise EvalError(f"planner {planner!r} cannot be constructed: "
                         f"{type(exc).__name__}: {exc}") from None
@@ -104,9 +106,10 @@ def prepare(planner: str, world: str, peds: int | None = None, perception: str =
     if goals < 1:
         raise EvalError("--goals must be >= 1")
     js = scenario.model_dump_json()
-    cfg = EvalConfig(planner=planner, planner_params=p.model_dump(mode="json"), world=world,
-                     world_digest=scenario_digest(js), peds=n_peds, perception=perception,
-                     goals=goals, seed=seed, protocol=protocol)
+    cfg = EvalConfig(planner=planner, planner_params=p.model_dump(mode="json"),
+                     planner_data=dict(data), world=world, world_digest=scenario_digest(js),
+                     peds=n_peds, perception=perception, goals=goals, seed=seed,
+                     protocol=protocol)
     return Prepared(cfg, js, planner_source(cls))
 
 

@@ -230,6 +230,11 @@ class _LearnedPlanner(Planner):
         p = self.params
         return Path(p.weights) if p.weights else default_weights(self.kind, p.network)
 
+    def data_digest(self) -> dict[str, str]:
+        """The weight file's sha256 (a stored run is tied to the weights it ran)."""
+        path = self._weights_path()
+        return {"weights_sha256": sha256_file(path)} if path.is_file() else {}
+
     def load(self) -> tuple[Any, Any, FeatureConfig, dict[str, Any]]:
         """The network (cached per process and file), its batch-1 inference function
         (:func:`~navkit.learning.networks.for_inference` in ``precision``), its feature config

@@ -693,7 +693,13 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
             entry["steps"] = {"ppo_env_steps_total": summary.get("steps"),
                               "ppo_env_steps_selected": best.get("steps"),
                               "rollbacks": summary.get("rollbacks")}
-            entry["init"] = "cnn (best.pt of the cnn stage) + critic warm-up"
+            state_path = out / kind / "state.json"
+            state = json.loads(state_path.read_text()) if state_path.exists() else {}
+            epoch = (state.get("init_info") or {}).get("epoch")
+            entry["init"] = (f"cnn {Path(state['init']).name}"
+                             f"{f' (epoch {epoch})' if epoch else ''} + critic warm-up"
+                             if state.get("init") else "cnn (best.pt of the cnn stage) + "
+                             "critic warm-up")
             entry["critic_warmup"] = summary.get("critic_warmup")
         write_manifest_entry(target, entry)
         shipped.append(target)

@@ -157,6 +157,12 @@ class Planner:
     def close(self) -> None:
         """Release resources (solvers, processes); the default does nothing."""
 
+    def data_digest(self) -> dict[str, str]:
+        """Digests of what the planner's behaviour depends on besides its parameters (a
+        weight file's sha256, say): part of a stored run's identity, so that new data never
+        reuses results computed with the old. The default: nothing."""
+        return {}
+
     def __repr__(self) -> str:
         changed = {k: v for k, v in self.params.model_dump().items()
                    if v != self.Params.model_fields[k].default}

@@ -118,3 +118,19 @@ def test_shipped_manifest_lists_existing_files():
             assert key in entry, (name, key)
         assert path.stat().st_size < 5_000_000
     json.dumps(man)
+
+
+def test_a_stored_run_is_tied_to_the_weights_it_ran(weights_file):
+    """Same parameters (same path), other weights in the file: another run id; planners
+    without data keep ids without the field."""
+    from navkit.eval.runner import prepare
+
+    path = weights_file(seed=0)
+    first = prepare("drlvo", "lobby", 5, "ground-truth", 1, 0, [f"weights={path}"])
+    assert set(first.config.planner_data) == {"weights_sha256"}
+    weights_file(seed=1)  # the same file name, other weights
+    second = prepare("drlvo", "lobby", 5, "ground-truth", 1, 0, [f"weights={path}"])
+    assert second.config.run_id != first.config.run_id
+    classical = prepare("dwa", "lobby", 5, "ground-truth", 1, 0)
+    assert classical.config.planner_data == {}
+    assert "planner_data" not in classical.config.canonical_json()
