@@ -674,6 +674,8 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
                  "features": info["features"], "training": summary.get("config", {}),
                  "wall_s": summary.get("wall_s"), "selected_by": summary.get("best"),
                  "demos": json.loads(demos.read_text()) if demos.exists() else None}
+        if "reselection" in summary:  # a selection made after the stage, with its reasons
+            entry["reselection"] = summary["reselection"]
         if kind == "cnn":
             entry["steps"] = {"gradient_samples": summary.get("samples_seen"),
                               "epochs_done": summary.get("epochs_done"),
