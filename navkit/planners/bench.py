@@ -121,6 +121,18 @@ def _timed_act(planner: Any, obs: Observation) -> tuple[Any, float, float]:
     return (cmd, 1000.0 * (time.perf_counter() - t0), 1000.0 * (time.process_time() - c0))
 
 
+def _timing_row(label: str, wall: list[float], cpu: list[float], fallbacks: int
+                ) -> dict[str, Any]:
+    """One planner's row: wall-clock and CPU statistics of its timed decisions [ms]."""
+    t = np.array(wall) if wall else np.full(1, np.nan)
+    c = np.array(cpu) if cpu else np.full(1, np.nan)
+    return {"planner": label, "decision_ms_median": float(np.median(t)),
+            "decision_ms_p99": float(np.percentile(t, 99)),
+            "decision_ms_mean": float(np.mean(t)), "cpu_ms_median": float(np.median(c)),
+            "cpu_ms_p99": float(np.percentile(c, 99)), "decisions": len(wall),
+            "fallbacks": fallbacks}
+
+
 def bench_paired(planners: Sequence[str | tuple[str, Mapping[str, Any]]], repeats: int = 3,
                  steps: int = 100, n_pedestrians: int = 35, warmup: int = 5,
                  seed: int = 0) -> list[dict[str, Any]]:
@@ -173,18 +185,12 @@ def bench_paired(planners: Sequence[str | tuple[str, Mapping[str, Any]]], repeat
     u0 = np.array(commands[0])
     rows = []
     for j, (label, _) in enumerate(made):
-        t, c, u = np.array(wall[j]), np.array(cpu[j]), np.array(commands[j])
-        rows.append({"planner": label,
-                     "decision_ms_median": float(np.median(t)),
-                     "decision_ms_p99": float(np.percentile(t, 99)),
-                     "decision_ms_mean": float(np.mean(t)),
-                     "cpu_ms_median": float(np.median(c)),
-                     "cpu_ms_p99": float(np.percentile(c, 99)),
-                     "decisions": len(t), "fallbacks": fallbacks[j],
-                     "cpu_ratio_median": float(np.median(c) / np.median(c0)),
-                     "cpu_ratio_mean": float(np.mean(c) / np.mean(c0)),
-                     "max_dv": float(np.abs(u[:, 0] - u0[:, 0]).max()),
-                     "max_dw": float(np.abs(u[:, 1] - u0[:, 1]).max())})
+        c, u = np.array(cpu[j]), np.array(commands[j])
+        rows.append(_timing_row(label, wall[j], cpu[j], fallbacks[j]) | {
+            "cpu_ratio_median": float(np.median(c) / np.median(c0)),
+            "cpu_ratio_mean": float(np.mean(c) / np.mean(c0)),
+            "max_dv": float(np.abs(u[:, 0] - u0[:, 0]).max()),
+            "max_dw": float(np.abs(u[:, 1] - u0[:, 1]).max())})
     return rows
 
 
@@ -236,13 +242,5 @@ def bench_planners(planners: Sequence[str | tuple[str, Mapping[str, Any]]] = DEF
                         obs = None
         finally:
             planner.close()
-        t = np.array(times) if times else np.full(1, np.nan)
-        c = np.array(cpu) if cpu else np.full(1, np.nan)
-        results.append({"planner": label,
-                        "decision_ms_median": float(np.median(t)),
-                        "decision_ms_p99": float(np.percentile(t, 99)),
-                        "decision_ms_mean": float(np.mean(t)),
-                        "cpu_ms_median": float(np.median(c)),
-                        "cpu_ms_p99": float(np.percentile(c, 99)),
-                        "decisions": len(times), "fallbacks": fallbacks})
+        results.append(_timing_row(label, times, cpu, fallbacks))
     return results
