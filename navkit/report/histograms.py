@@ -82,6 +82,8 @@ def save_histograms(series: Mapping[str, Mapping[str, np.ndarray]], out: Path,
     labels = list(series)
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     k = max(len(labels), 1)
+    # distinct colours for up to 20 labels (the default cycle repeats after 10)
+    palette = plt.get_cmap("tab10" if k <= 10 else "tab20")
     for ax, key, xlabel in ((axes[0], "v", "linear velocity v [m/s]"),
                             (axes[1], "w", "normalised turn rate |w| / w_max")):
         edges = max((series[lab][f"{key}_edges"] for lab in labels), key=len) if labels \
@@ -91,7 +93,8 @@ def save_histograms(series: Mapping[str, Mapping[str, np.ndarray]], out: Path,
         width = 0.8 / k
         for i, lab in enumerate(labels):
             pct = series[lab][f"{key}_percent"]
-            ax.bar(x[:len(pct)] - 0.4 + width * (i + 0.5), pct, width, label=lab)
+            ax.bar(x[:len(pct)] - 0.4 + width * (i + 0.5), pct, width, label=lab,
+                   color=palette(i % palette.N))
         ax.set_xticks(x)
         ax.set_xticklabels([f"{edges[j]:g}-{edges[j + 1]:g}" for j in range(nb)],
                            rotation=30 if nb > 6 else 0, fontsize=8)
