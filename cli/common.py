@@ -53,10 +53,14 @@ def format_rows(rows: list[dict[str, Any]], fmt: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def print_rows(rows: list[dict[str, Any]], fmt: str) -> None:
-    """Print :func:`format_rows` (JSON on stdout alone)."""
-    text = format_rows(rows, fmt)
+def print_text(text: str, fmt: str) -> None:
+    """Print formatted rows (JSON on stdout alone)."""
     if fmt == "json":
         sys.stdout.write(text)
     else:
         typer.echo(text, nl=False)
+
+
+def print_rows(rows: list[dict[str, Any]], fmt: str) -> None:
+    """Print :func:`format_rows`."""
+    print_text(format_rows(rows, fmt), fmt)

@@ -15,7 +15,7 @@ from typing import Any, TypeVar
 
 import typer
 
-from navkit.cli.common import fail, format_rows, guarded, print_rows
+from navkit.cli.common import fail, format_rows, guarded, print_rows, print_text
 
 T = TypeVar("T")
 
@@ -324,11 +324,7 @@ def eval_cmd(
         _note(f"stored in {st.path}: {report.trials_run} trials computed, "
               f"{report.trials_skipped} already stored ({report.wall_s:.1f} s)")
     if suite:
-        text = _barn_text(rows, fmt)
-        if fmt == "json":
-            sys.stdout.write(text)
-        else:
-            typer.echo(text, nl=False)
+        print_text(_barn_text(rows, fmt), fmt)
     else:
         _print_results(rows, fmt)
 

@@ -697,11 +697,9 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
                               "rollbacks": summary.get("rollbacks")}
             state_path = out / kind / "state.json"
             state = json.loads(state_path.read_text()) if state_path.exists() else {}
+            source = Path(state["init"]).name if state.get("init") else "best.pt"
             epoch = (state.get("init_info") or {}).get("epoch")
-            entry["init"] = (f"cnn {Path(state['init']).name}"
-                             f"{f' (epoch {epoch})' if epoch else ''} + critic warm-up"
-                             if state.get("init") else "cnn (best.pt of the cnn stage) + "
-                             "critic warm-up")
+            entry["init"] = f"cnn ({source}{f', epoch {epoch}' if epoch else ''}) + critic warm-up"
             entry["critic_warmup"] = summary.get("critic_warmup")
         write_manifest_entry(target, entry)
         shipped.append(target)

@@ -111,6 +111,7 @@ class _Scene:
                       self.twist)
 
 
+@functools.lru_cache(maxsize=64)
 def slot_ladder(m: int) -> tuple[int, ...]:
     """The slot counts IPOPT gets an NLP for, up to ``m``: 0, 1, 2, 4, 8, ... and m."""
     sizes = {0, m} | {2 ** i for i in range(max(m, 1).bit_length()) if 2 ** i < m}
@@ -438,7 +439,7 @@ class MPCPlanner(Planner, name="mpc",
                                         "unchanged, the NLP smaller); False: every slot in "
                                         "every solve [-]")
         precompile: bool = Field(True, description="IPOPT: build the NLP for every ladder "
-                                 "of reachable-obstacle counts at the first reset (about 2.5 s "
+                                 "of reachable-obstacle counts at the first reset (about 3.5 s "
                                  "per parameter set and process) so that no decision waits "
                                  "for one; False: build each on first use (about 0.1 s) [-]")
         time_budget_ms: float | None = Field(
