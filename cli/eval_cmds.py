@@ -129,7 +129,8 @@ def _table_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         "planner": r.get("label") or r["planner"], "world": r["world"], "peds": r["peds"],
         "perception": r["perception"], "trials": r["trials"], "legs": r["legs"],
         "success": _fmt_rate(r, "success"), "collision": _fmt(r.get("collision_rate")),
-        "timeout": _fmt(r.get("timeout_rate")), "time_s": _fmt(r.get("avg_time_s")),
+        "timeout": _fmt(r.get("timeout_rate")), "errors": r.get("errors", 0),
+        "time_s": _fmt(r.get("avg_time_s")),
         "length_m": _fmt(r.get("avg_length_m")), "speed_mps": _fmt(r.get("avg_speed_mps")),
         "min_dist_m": _fmt(r.get("min_ped_dist_m")),
         "decision_ms": _fmt(r.get("decision_ms_mean")), "run": r["run_id"],
@@ -327,6 +328,31 @@ def eval_cmd(
         print_text(_barn_text(rows, fmt), fmt)
     else:
         _print_results(rows, fmt)
+        _check_errors(rows)
+
+
+#: exit status of ``navkit eval`` when every leg of a configuration ended in error
+ALL_LEGS_ERRORED = 3
+
+
+def _check_errors(rows: list[dict[str, Any]]) -> None:
+    """A warning per run with legs that ended in error; exit :data:`ALL_LEGS_ERRORED` when
+    every leg of a configuration did (the results were printed and stored all the same)."""
+    failed = False
+    for r in rows:
+        n, bad = r.get("legs") or 0, r.get("errors") or 0
+        if not bad:
+            continue
+        what = f"run {r['run_id']} ({r.get('label') or r['planner']})"
+        if bad == n:
+            failed = True
+            _note(f"error: {what}: every one of its {n} legs ended in error: "
+                  f"{r.get('first_error')}")
+        else:
+            _note(f"warning: {what}: {bad} of {n} legs ended in error: "
+                  f"{r.get('first_error')}")
+    if failed:
+        raise typer.Exit(ALL_LEGS_ERRORED)
 
 
 def _barn_text(rows: list[dict[str, Any]], fmt: str) -> str:

@@ -4,7 +4,9 @@ Which legs enter which metric (``n`` legs counted; ``aborted`` legs never count)
 
 - rates over all counted legs, Wilson intervals: ``success_rate`` (the paper's success rate:
   goals reached without collision), ``collision_rate`` (split ``collision_ped_rate`` /
-  ``collision_static_rate`` by the first contact's kind), ``timeout_rate``, ``error_rate``;
+  ``collision_static_rate`` by the first contact's kind), ``timeout_rate``, ``error_rate``
+  and ``errors`` (the number of legs that ended in error: a planner that raised, returned no
+  command, ran past its wall-clock limit or could not load its data);
 - the paper's averages over the *successful* legs, bootstrap intervals: ``avg_time_s``,
   ``avg_length_m`` (driven path length), ``avg_speed_mps`` (mean of the legs' length / time);
   comfort over the successful legs too: ``path_irregularity_radpm``, ``linear_jerk_mps3``,
@@ -71,6 +73,7 @@ def aggregate(legs: Sequence[Mapping[str, Any]], decision_ms: np.ndarray | None 
     out["collision_static_rate"] = _r(kinds.count("static") / n) if n else None
     rate("timeout", outcomes.count("timeout"))
     out["error_rate"] = _r(outcomes.count("error") / n) if n else None
+    out["errors"] = outcomes.count("error")
 
     good = [leg for leg in counted if leg["outcome"] == "success"]
 

@@ -222,13 +222,17 @@ def planner_label(cfg: EvalConfig) -> str:
 
 def summarize(store: Store, run_id: str) -> dict[str, Any]:
     """One row: the configuration's key fields and the aggregate metrics of its complete
-    trials (see :mod:`navkit.eval.aggregate`). ``label`` is :func:`planner_label`."""
+    trials (see :mod:`navkit.eval.aggregate`). ``label`` is :func:`planner_label`;
+    ``first_error`` the error of the first leg that ended in error (None when none did)."""
     cfg = store.config(run_id)
     trials = len(store.complete_trials(run_id))
     row: dict[str, Any] = {"run_id": run_id, "planner": cfg.planner,
                            "label": planner_label(cfg), "world": cfg.world,
                            "peds": cfg.peds, "perception": cfg.perception, "trials": trials}
-    row.update(aggregate(store.legs(run_id), decision_times(store, run_id)))
+    legs = store.legs(run_id)
+    row.update(aggregate(legs, decision_times(store, run_id)))
+    row["first_error"] = next((str(lg.get("error")) for lg in legs
+                               if lg.get("outcome") == "error"), None)
     return row
 
 

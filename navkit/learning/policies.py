@@ -36,7 +36,9 @@ each file's sha256, network, training configuration, steps, wall time and the ev
 that selected it; a shipped file whose hash does not match is refused. Any unreadable or
 mismatched file raises :class:`WeightsError` naming the file.
 
-torch is imported at the first decision, not when this module is imported.
+The weight file is read and verified when a planner is constructed (so a planner that
+cannot load its weights fails before the first leg); torch is imported then, not when this
+module is imported.
 """
 
 from __future__ import annotations
@@ -226,6 +228,12 @@ class _LearnedPlanner(Planner):
     kind: str = ""
     Params = LearnedParams
 
+    def __init__(self, params: Any = None, /, **overrides: Any) -> None:
+        super().__init__(params, **overrides)
+        # the weight file is read and verified now, so that a planner that cannot work fails
+        # before its first leg (with one line naming the file), not at every decision
+        self.load()
+
     def _weights_path(self) -> Path:
         p = self.params
         return Path(p.weights) if p.weights else default_weights(self.kind, p.network)
@@ -249,7 +257,7 @@ class _LearnedPlanner(Planner):
         key = (str(path.resolve()), p.network, str(path.stat().st_mtime_ns)
                if path.exists() else "", f"{p.fuse}-{p.precision}")
         if key not in _CACHE:
-            model, feats, info = load_policy(path, network=p.network)
+            model, feats, info = load_policy(path, network=p.network, kind=self.kind)
             # load_policy builds a new module: it can be changed in place
             from navkit.learning.networks import for_inference, fuse_batchnorm
 

@@ -31,6 +31,7 @@ METRICS: dict[str, tuple[str, str, int, str | None]] = {
     "angular_jerk_radps3": ("angular jerk", "rad/s^3", 1, "min"),
     "decision_ms_mean": ("decision time", "ms", 2, "min"),
     "decision_ms_p99": ("decision time p99", "ms", 2, "min"),
+    "errors": ("legs ended in error", "", 0, None),
 }
 PAPER_METRICS = ("success_rate", "avg_time_s", "avg_length_m", "avg_speed_mps")
 
@@ -179,7 +180,10 @@ def _blank(x: Any) -> str:
 
 def render_table(rows: Sequence[Mapping[str, Any]], fmt: str,
                  metrics: Sequence[str] = PAPER_METRICS, caption: str = "") -> str:
-    """``fmt`` one of md, latex, csv."""
+    """``fmt`` one of md, latex, csv. When a run has legs that ended in error, an ``errors``
+    line is added (such a run is never shown as a plain result)."""
+    if "errors" not in metrics and any(r.get("errors") for r in rows):
+        metrics = (*metrics, "errors")
     if fmt in ("md", "markdown"):
         return markdown_table(rows, metrics)
     if fmt in ("latex", "tex"):

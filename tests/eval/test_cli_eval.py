@@ -161,10 +161,32 @@ def test_bad_input_is_a_clear_message(tmp_path, args, message):
 
 
 def test_a_failing_planner_is_reported_per_leg(tmp_path):
+    """Every leg errored: the results are printed and stored, but the exit status is 3 and
+    stderr names the run and the error."""
     res = _eval(tmp_path / "s", planner=("test-raise",))
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 3, res.output
     row = json.loads(res.stdout)[0]
     assert row["error_rate"] == 1.0 and row["success_rate"] == 0.0
+    assert row["errors"] == row["legs"] == 2
+    assert "every one of its 2 legs ended in error: planner raised RuntimeError" in res.stderr
+    table = _eval(tmp_path / "s", planner=("test-raise",), fmt="table")
+    assert table.exit_code == 3 and " errors " in table.stdout.splitlines()[0] + " "
+    report = runner.invoke(app, ["report", "--store", str(tmp_path / "s")])
+    assert "| legs ended in error | 2 |" in report.stdout, report.stdout
+
+
+
+def test_some_legs_errored_is_a_warning(capsys):
+    import typer
+
+    from navkit.cli.eval_cmds import _check_errors
+
+    row = {"run_id": "abc", "planner": "p", "legs": 4, "errors": 1, "first_error": "boom"}
+    _check_errors([row, {**row, "errors": 0}])
+    assert "warning: run abc (p): 1 of 4 legs ended in error: boom" in capsys.readouterr().err
+    with pytest.raises(typer.Exit) as exc:
+        _check_errors([row, {**row, "run_id": "def", "errors": 4}])
+    assert exc.value.exit_code == 3
 
 
 def test_corrupt_store_is_a_clear_message(tmp_path):

@@ -86,15 +86,14 @@ def test_goal_stop(weights_file, observation):
 
 
 def test_paper_network_needs_its_own_weights(weights_file):
-    p = DRLVOPlanner(network="paper")
+    """The weights are verified when the planner is constructed, before any decision."""
     if not default_weights("drlvo", "paper").exists():
         with pytest.raises(WeightsError, match="ships 'drlvo' weights for the 'compact' "
                                                "network only"):
-            p.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+            DRLVOPlanner(network="paper")
     compact = weights_file("drlvo", "compact")
     with pytest.raises(WeightsError, match="holds a 'compact' network, but the 'paper'"):
-        DRLVOPlanner(network="paper", weights=str(compact)).reset(
-            TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+        DRLVOPlanner(network="paper", weights=str(compact))
 
 
 @pytest.mark.parametrize("cls", [DRLVOPlanner, DRLPlanner, CNNPlanner])
