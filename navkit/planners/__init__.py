@@ -1,7 +1,7 @@
 """Local planners: the Planner interface, the registry and the built-in planners.
 
 Importing this package registers the built-ins: ``pure-pursuit``, ``dwa``, ``vo``, ``rvo``,
-``orca``, ``mpc`` and ``sfm``. See ``docs/planners.md``.
+``orca``, ``mpc``, ``sfm`` and ``rpp``. See ``docs/planners.md``.
 """
 
 from navkit.planners.base import (
@@ -22,6 +22,7 @@ from navkit.planners.mpc import MPCPlanner
 from navkit.planners.observation import LaserScan, Observation
 from navkit.planners.orca import ORCAPlanner
 from navkit.planners.pure_pursuit import PurePursuitPlanner
+from navkit.planners.rpp import RPPPlanner
 from navkit.planners.rvo import RVOPlanner
 from navkit.planners.sfm import SocialForcePlanner
 from navkit.planners.vo import VOPlanner
@@ -29,6 +30,6 @@ from navkit.planners.vo import VOPlanner
 __all__ = [
     "ENTRY_POINT_GROUP", "Command", "CommandDebug", "DWAPlanner", "LaserScan", "MPCPlanner",
     "ORCAPlanner", "Observation", "Planner", "PlannerNotFoundError", "PlannerParams",
-    "PlannerParamsError", "PurePursuitPlanner", "RVOPlanner", "SocialForcePlanner", "VOPlanner",
-    "available_planners", "get_planner", "parse_params", "validate_params",
+    "PlannerParamsError", "PurePursuitPlanner", "RPPPlanner", "RVOPlanner", "SocialForcePlanner",
+    "VOPlanner", "available_planners", "get_planner", "parse_params", "validate_params",
 ]

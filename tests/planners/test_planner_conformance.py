@@ -15,6 +15,7 @@ from navkit.planners import (
     ORCAPlanner,
     Planner,
     PurePursuitPlanner,
+    RPPPlanner,
     RVOPlanner,
     SocialForcePlanner,
     VOPlanner,
@@ -31,6 +32,7 @@ BUILT_INS = [
     (SocialForcePlanner, None),
     (MPCPlanner, None),
     (MPCPlanner, {"solver": "osqp"}),
+    (RPPPlanner, None),
 ]
 
 
