@@ -27,8 +27,8 @@ def guarded(fn: Callable[[], T]) -> T:
         return fn()
     except ScenarioError as exc:
         fail([f"{exc.source}: {p}" for p in exc.problems])
-    except (ValueError, LookupError) as exc:
-        fail([str(exc).strip("'\"")])
+    except (ValueError, LookupError) as exc:  # a KeyError's text is its quoted key
+        fail([str(exc).strip("'\"") if isinstance(exc, KeyError) else str(exc)])
     raise AssertionError("unreachable")
 
 

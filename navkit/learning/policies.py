@@ -33,8 +33,11 @@ Weight files (``navkit/learning/weights/<kind>-<network>.pt``) are torch files r
 (the :class:`~navkit.learning.features.FeatureConfig` used in training) and ``state_dict``
 (an :class:`~navkit.learning.networks.ActorCritic`). ``manifest.json`` next to them records
 each file's sha256, network, training configuration, steps, wall time and the evaluation
-that selected it; a shipped file whose hash does not match is refused. Any unreadable or
-mismatched file raises :class:`WeightsError` naming the file.
+that selected it. Every file is verified before use (:func:`load_policy`): each record of
+the archive against its CRC-32, every weight finite and of plausible magnitude, the shapes
+against the network, the planner kind it was trained for, and its sha256 against any
+manifest beside it that lists it. Any unreadable or mismatched file raises
+:class:`WeightsError` naming the file.
 
 The weight file is read and verified when a planner is constructed (so a planner that
 cannot load its weights fails before the first leg); torch is imported then, not when this
@@ -119,14 +122,83 @@ def save_policy(model: Any, path: Path | str, kind: str, features: FeatureConfig
     return p
 
 
+#: a weight of a trained policy larger than this in magnitude is damage, not training
+#: (the shipped networks' largest is about 1)
+MAX_ABS_WEIGHT = 1e6
+
+
+def check_manifests(path: Path) -> None:
+    """Raise :class:`WeightsError` when ``path`` is listed, with another sha256, in any
+    manifest beside it (``manifest*.json`` in its folder)."""
+    digest = None
+    for man_path in sorted(path.parent.glob("manifest*.json")):
+        man = _read_json_manifest(man_path)
+        entry = man["files"].get(path.name) if isinstance(man.get("files"), dict) else None
+        if not isinstance(entry, dict):
+            continue
+        digest = digest or sha256_file(path)
+        if entry.get("sha256") != digest:
+            raise WeightsError(f"weights file {path} does not match the sha256 recorded in "
+                               f"{man_path}: the file is corrupt or was replaced")
+
+
+def _read_json_manifest(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise WeightsError(f"weights manifest {path} is unreadable: {exc}") from exc
+    return data if isinstance(data, dict) else {}
+
+
+def check_archive(path: Path) -> None:
+    """Every record of a torch (zip) file against its CRC-32: bytes changed anywhere in the
+    tensor data are found before the file is read (torch itself does not check)."""
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        return  # not a zip archive: torch.load reports it
+    try:
+        with zipfile.ZipFile(path) as zf:
+            bad = zf.testzip()
+    except (zipfile.BadZipFile, OSError, RuntimeError, ValueError, EOFError) as exc:
+        raise WeightsError(f"weights file {path} is corrupt: {type(exc).__name__}: "
+                           f"{str(exc).splitlines()[0][:200] if str(exc) else ''}") from exc
+    if bad is not None:
+        raise WeightsError(f"weights file {path} is corrupt: record {bad!r} fails its CRC "
+                           "check (bytes were changed)")
+
+
+def check_values(path: Path, state: Any) -> None:
+    """Every tensor of a state dict finite and within :data:`MAX_ABS_WEIGHT`."""
+    import torch
+
+    if not isinstance(state, dict):
+        raise WeightsError(f"weights file {path} is not a navkit policy file (its state_dict "
+                           "is not a mapping)")
+    for name, value in state.items():
+        if not isinstance(value, torch.Tensor):
+            raise WeightsError(f"weights file {path}: {name!r} is not a tensor")
+        if not value.is_floating_point() or value.numel() == 0:
+            continue
+        v = value.detach().float()
+        if not bool(torch.isfinite(v).all()):
+            raise WeightsError(f"weights file {path}: tensor {name!r} holds non-finite "
+                               "values (NaN or inf)")
+        big = float(v.abs().max())
+        if big > MAX_ABS_WEIGHT:
+            raise WeightsError(f"weights file {path}: tensor {name!r} holds {big:.3g}, "
+                               f"beyond {MAX_ABS_WEIGHT:g} in magnitude: the file is damaged")
+
+
 def load_policy(path: Path | str, network: str | None = None, kind: str | None = None,
                 check_manifest: bool = True) -> tuple[Any, FeatureConfig, dict[str, Any]]:
     """(ActorCritic in eval mode, its FeatureConfig, the file's payload without weights).
 
     ``network`` / ``kind``, when given, must match the file's. Raises :class:`WeightsError`
-    naming the file when it is missing, not a navkit weight file, corrupt, of another
-    architecture, or (with ``check_manifest``) differs from the sha256 in its folder's
-    manifest.
+    naming the file when it is missing, not a navkit weight file, corrupt (a record failing
+    its CRC-32, a non-finite weight or one beyond :data:`MAX_ABS_WEIGHT`), of an unknown kind,
+    of another architecture (shapes that do not fit the network), or (with
+    ``check_manifest``) differs from the sha256 recorded in any manifest beside it.
     """
     import torch
 
@@ -136,10 +208,8 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
     if not p.is_file():
         raise WeightsError(f"weights file {p} not found")
     if check_manifest:
-        entry = read_manifest(p.parent)["files"].get(p.name)
-        if entry is not None and entry.get("sha256") != sha256_file(p):
-            raise WeightsError(f"weights file {p} does not match the sha256 recorded in "
-                               f"{p.parent / MANIFEST}: the file is corrupt or was replaced")
+        check_manifests(p)
+    check_archive(p)
     try:
         payload = torch.load(p, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for a damaged file
@@ -148,6 +218,9 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise WeightsError(f"weights file {p} is not a navkit policy file (expected a dict "
                            f"with format {FORMAT!r})")
+    if payload.get("kind") not in KINDS:
+        raise WeightsError(f"weights file {p} holds weights of unknown kind "
+                           f"{payload.get('kind')!r} (expected one of {', '.join(KINDS)})")
     file_net = str(payload.get("network"))
     if network is not None and file_net != network:
         raise WeightsError(f"weights file {p} holds a {file_net!r} network, but the "
@@ -159,6 +232,7 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
         spec = network_spec(file_net)
     except ValueError as exc:
         raise WeightsError(f"weights file {p}: {exc}") from exc
+    check_values(p, payload.get("state_dict"))
     model = ActorCritic(spec, critic=bool(payload.get("critic", True)))
     try:
         model.load_state_dict(payload["state_dict"], strict=True)
@@ -175,9 +249,10 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
 class LearnedParams(PlannerParams):
     """Parameters shared by the learned planners."""
 
-    network: Literal["compact", "paper"] = Field(
-        "compact", description="network variant [-]: 'compact' (shipped, CPU) or 'paper' "
-        "(the original 2.63 M-parameter network; needs weights trained with it)")
+    network: Literal["cpu", "compact", "paper"] = Field(
+        "compact", description="network variant [-]: 'cpu' (the CPU-shaped encoder of the "
+        "same observation), 'compact' (the original's topology, narrowed) or 'paper' (the "
+        "original 2.63 M-parameter network); each needs weights trained with it")
     weights: str | None = Field(None, description="weight file [path]; default: the shipped "
                                 "<planner>-<network>.pt")
     sample: bool = Field(False, description="draw actions from the policy's Gaussian "
@@ -370,5 +445,14 @@ class CNNPlanner(_LearnedPlanner, name="cnn",
 
 
 __all__ = ["CNNPlanner", "DRLPlanner", "DRLVOPlanner", "FORMAT", "KINDS", "LearnedParams",
-           "WeightsError", "default_weights", "load_policy", "read_manifest", "save_policy",
+           "MAX_ABS_WEIGHT", "WeightsError", "check_archive", "check_manifests", "check_values",
+           "default_weights", "load_policy", "planner_class", "read_manifest", "save_policy",
            "sha256_file", "write_manifest_entry"]
+
+
+def planner_class(kind: str) -> type[_LearnedPlanner]:
+    """The learned planner class of a weight kind (``drlvo``, ``drl``, ``cnn``)."""
+    classes = {"drlvo": DRLVOPlanner, "drl": DRLPlanner, "cnn": CNNPlanner}
+    if kind not in classes:
+        raise ValueError(f"unknown learned planner kind {kind!r}; known: {', '.join(classes)}")
+    return classes[kind]
