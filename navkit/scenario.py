@@ -8,6 +8,13 @@ failures into one readable line per problem, naming the file, the key path and w
 expected (with a "did you mean" for misspelt keys).
 
 Units: metres, seconds, radians unless a key says ``_deg``.
+
+Loading is bounded (:func:`load_scenario`): a file larger than :data:`MAX_FILE_BYTES`, text
+that is not UTF-8, nesting deeper than :data:`MAX_DEPTH`, aliases that expand past
+:data:`MAX_NODES` YAML nodes, a recursive alias and a key given twice in one mapping are
+each refused with one line. Numbers must be finite (no NaN / inf) and within bounds that
+mean something: ``sim.dt`` in [1 ms, 0.5 s], ``goal_tolerance`` at most 2 m, at most
+:data:`MAX_PEDS` pedestrians, a world at most :data:`MAX_EXTENT_M` across, seeds below 2^63.
 """
 
 from __future__ import annotations
@@ -21,13 +28,26 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 SCHEMA_VERSION = 1
 
+#: the largest scenario file read [bytes] (the built-in worlds are below 5 kB)
+MAX_FILE_BYTES = 4 * 1024 * 1024
+#: the most YAML nodes a file may hold once its aliases are expanded
+MAX_NODES = 1_000_000
+#: the deepest nesting of YAML collections
+MAX_DEPTH = 64
+#: the largest crowd (a scenario's crowd.size, ``--peds``)
+MAX_PEDS = 1000
+#: the largest world extent along x or y [m]
+MAX_EXTENT_M = 1000.0
+#: seeds are stored as SQLite integers (signed 64 bit)
+MAX_SEED = 2**63 - 1
+
 Point = tuple[float, float]
 
 
 class Strict(BaseModel):
     """Base for every scenario model: unknown keys are errors."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Circle(Strict):
@@ -69,6 +89,8 @@ class WorldGeometry(Strict):
         if not (x1 > x0 and y1 > y0):
             raise ValueError("bounds must be (xmin, ymin, xmax, ymax) with xmax > xmin, "
                              "ymax > ymin")
+        if max(x1 - x0, y1 - y0) > MAX_EXTENT_M:
+            raise ValueError(f"bounds: the world may be at most {MAX_EXTENT_M:g} m across")
         for i, w in enumerate(self.walls):
             if len(w) < 2:
                 raise ValueError(f"walls.{i}: a wall needs at least 2 points")
@@ -145,8 +167,9 @@ class PedestrianGroup(Strict):
             if len(r) < 2:
                 raise ValueError(f"routes.{i}: a route needs at least 2 waypoints")
         lo, hi = self.group_size
-        if lo < 1 or hi < lo:
-            raise ValueError("group_size must be (min, max) with 1 <= min <= max")
+        if lo < 1 or hi < lo or hi > MAX_PEDS:
+            raise ValueError(f"group_size must be (min, max) with 1 <= min <= max <= "
+                             f"{MAX_PEDS}")
         return self
 
 
@@ -154,7 +177,8 @@ class CrowdConfig(Strict):
     """The crowd: motion model, default size and groups."""
 
     model: Literal["social_force", "orca"] = "social_force"
-    size: int = Field(35, ge=0, description="default number of pedestrians (--peds overrides)")
+    size: int = Field(35, ge=0, le=MAX_PEDS,
+                      description="default number of pedestrians (--peds overrides)")
     radius: float = Field(0.35, gt=0, description="pedestrian body radius [m] (PEDSIM)")
     robot_force: float = Field(
         1.0, ge=0, description="strength of the robot repulsion, x social force [-]")
@@ -167,8 +191,8 @@ class LidarConfig(Strict):
     beams: int = Field(1080, ge=1, le=10000)
     fov_deg: float = Field(270.0, gt=0, le=360.0, description="field of view [deg]")
     range_min: float = Field(0.1, ge=0, description="[m]")
-    range_max: float = Field(30.0, gt=0, description="[m]")
-    rate_hz: float = Field(20.0, gt=0, description="scan rate [Hz]")
+    range_max: float = Field(30.0, gt=0, le=1000.0, description="[m]")
+    rate_hz: float = Field(20.0, gt=0, le=1000.0, description="scan rate [Hz]")
     noise_std: float = Field(0.01, ge=0, description="Gaussian range noise [m]")
     dropout: float = Field(0.0, ge=0, lt=1, description="probability a beam returns nothing")
 
@@ -186,8 +210,9 @@ class SensorsConfig(Strict):
 
 
 class SimConfig(Strict):
-    dt: float = Field(0.05, gt=0, le=0.5, description="time step [s] (the lidar's 20 Hz)")
-    seed: int = Field(0, ge=0, description="base seed; trials and legs spawn from it")
+    dt: float = Field(0.05, ge=0.001, le=0.5, description="time step [s] (the lidar's 20 Hz)")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="base seed; trials and legs spawn "
+                      "from it")
 
 
 class NavigationConfig(Strict):
@@ -213,7 +238,8 @@ class Scenario(Strict):
     world: WorldGeometry
     robot: RobotConfig
     goals: list[Point] = Field(min_length=1, description="the goal sequence [m]")
-    goal_tolerance: float = Field(0.3, gt=0, description="goal reached within this distance [m]")
+    goal_tolerance: float = Field(0.3, gt=0, le=2.0,
+                                  description="goal reached within this distance [m]")
     crowd: CrowdConfig = CrowdConfig()
     sensors: SensorsConfig = SensorsConfig()
     sim: SimConfig = SimConfig()
@@ -304,20 +330,134 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         raise ScenarioError(source, format_errors(err)) from None
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario YAML file."""
-    p = Path(path)
+class ScenarioLimitError(ValueError):
+    """A scenario text past one of the loading limits (see the module docstring)."""
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with a nesting limit and duplicate keys refused."""
+
+    def __init__(self, stream: str):
+        super().__init__(stream)
+        self.depth_ = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self.depth_ += 1
+        try:
+            if self.depth_ > MAX_DEPTH:
+                mark = self.peek_event().start_mark
+                raise ScenarioLimitError(f"line {mark.line + 1}: nesting deeper than "
+                                         f"{MAX_DEPTH} levels")
+            return super().compose_node(parent, index)
+        finally:
+            self.depth_ -= 1
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        seen: set[tuple[str, str]] = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(key_node,
+                                                                            yaml.ScalarNode):
+                continue
+            key = (key_node.tag, key_node.value)
+            if key in seen:
+                raise ScenarioLimitError(f"line {key_node.start_mark.line + 1}: duplicate key "
+                                         f"{key_node.value!r} (each key may appear once)")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _expanded_nodes(root: Any, budget: int) -> int:
+    """The number of nodes of the document with every alias expanded (counted without
+    expanding; stops early past ``budget``). Raises :class:`ScenarioLimitError` for a
+    recursive alias."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        if isinstance(node, yaml.ScalarNode):
+            sizes[key] = 1
+            continue
+        children = ([c for pair in node.value for c in pair]
+                    if isinstance(node, yaml.MappingNode) else list(node.value))
+        if done:
+            active.discard(key)
+            sizes[key] = 1 + sum(sizes[id(c)] for c in children)
+            if sizes[key] > budget:
+                return sizes[key]
+            continue
+        if key in sizes:
+            continue
+        if key in active:
+            raise ScenarioLimitError(f"line {node.start_mark.line + 1}: recursive alias (a "
+                                     "collection that contains itself)")
+        active.add(key)
+        stack.append((node, True))
+        for c in children:
+            if id(c) in active:
+                raise ScenarioLimitError(f"line {c.start_mark.line + 1}: recursive alias (a "
+                                         "collection that contains itself)")
+            if id(c) not in sizes:
+                stack.append((c, False))
+    return sizes.get(id(root), 0)
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse scenario YAML within the limits of the module docstring (safe tags only).
+
+    Raises :class:`ScenarioLimitError` past a limit and :class:`yaml.YAMLError` for invalid
+    YAML."""
+    loader = _BoundedLoader(text)
     try:
-        text = p.read_text(encoding="utf-8")
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        n = _expanded_nodes(node, MAX_NODES)
+        if n > MAX_NODES:
+            raise ScenarioLimitError(f"more than {MAX_NODES:,} YAML nodes once its aliases "
+                                     "are expanded (aliases that repeat large lists)")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def read_text_bounded(p: Path) -> str:
+    """The UTF-8 text of ``p``, at most :data:`MAX_FILE_BYTES`; raises
+    :class:`ScenarioError` with one line otherwise."""
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise ScenarioError(str(p), [f"cannot read file: {exc.strerror or exc}"]) from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(str(p), [f"file is larger than {MAX_FILE_BYTES // (1024 * 1024)} "
+                                     "MiB, the limit for scenario files"])
     try:
-        data = yaml.safe_load(text)
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise ScenarioError(str(p), [f"line {line}: not UTF-8 text (byte "
+                                     f"0x{raw[exc.start]:02x} at offset {exc.start})"]) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario YAML file (bounded: see the module docstring)."""
+    p = Path(path)
+    text = read_text_bounded(p)
+    try:
+        data = parse_yaml(text)
+    except ScenarioLimitError as exc:
+        raise ScenarioError(str(p), [str(exc)]) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         problem = getattr(exc, "problem", None) or str(exc)
         raise ScenarioError(str(p), [f"{where}invalid YAML: {problem}"]) from None
+    except (ValueError, TypeError, OverflowError, RecursionError) as exc:
+        # a scalar that the safe constructor cannot build (a timestamp like 2020-13-45 ...)
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ScenarioError(str(p), [f"invalid YAML value: {msg}"]) from None
     return parse_scenario(data, str(p))
 
 

@@ -15,6 +15,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from navkit.scenario import MAX_PEDS, MAX_SEED
+
 Perception = Literal["mht", "gnn", "ground-truth"]
 PERCEPTION_MODES: tuple[str, ...] = ("mht", "gnn", "ground-truth")
 
@@ -42,12 +44,15 @@ class ProtocolConfig(BaseModel):
     leg starts. After a success the next leg starts where the robot is.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    goal_tolerance: float | None = Field(None, gt=0, description="success radius around the "
+    goal_tolerance: float | None = Field(None, gt=0, le=2.0,
+                                         description="success radius around the "
                                          "goal [m]; None: the world's goal_tolerance")
-    timeout_min_s: float = Field(10.0, ge=0, description="fixed part of the leg timeout [s]")
-    timeout_factor: float = Field(2.0, ge=0, description="leg timeout per second of driving "
+    timeout_min_s: float = Field(10.0, ge=0, le=3600.0,
+                                 description="fixed part of the leg timeout [s]")
+    timeout_factor: float = Field(2.0, ge=0, le=100.0,
+                                  description="leg timeout per second of driving "
                                   "the planned path at top speed [-]")
     on_collision: Literal["end", "continue"] = Field("end", description="what a collision "
                                                      "does to the leg")
@@ -60,11 +65,12 @@ class ProtocolConfig(BaseModel):
                                  "when planning the global path [m]")
     replan_distance_m: float = Field(1.0, gt=0, description="the global path is planned "
                                      "again when the robot is farther than this from it [m]")
-    control_hz: float | None = Field(None, gt=0, description="planner decision rate [Hz]; "
+    control_hz: float | None = Field(None, gt=0, le=1000.0,
+                                     description="planner decision rate [Hz]; "
                                      "None: every simulation step (20 Hz)")
-    perception_hz: float = Field(10.0, gt=0, description="detector and tracker rate [Hz]; "
-                                 "between updates the tracks are predicted at constant "
-                                 "velocity")
+    perception_hz: float = Field(10.0, gt=0, le=1000.0,
+                                 description="detector and tracker rate [Hz]; between "
+                                 "updates the tracks are predicted at constant velocity")
     realtime: bool = Field(False, description="a command takes effect only after the planner's "
                            "measured decision time (rounded to whole steps); not deterministic")
     intimate_m: float = Field(0.45, gt=0, description="clearance threshold of time_intimate_s "
@@ -86,7 +92,7 @@ class ProtocolConfig(BaseModel):
 class EvalConfig(BaseModel):
     """One configuration (one stored run), fully resolved."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     planner: str = Field(description="planner name or module:Class")
     planner_params: dict[str, Any] = Field(default_factory=dict,
@@ -96,11 +102,11 @@ class EvalConfig(BaseModel):
                                          "its weight file's sha256 (Planner.data_digest)")
     world: str = Field(description="built-in world name or scenario file")
     world_digest: str = Field(description="hash of the scenario's content")
-    peds: int = Field(ge=0, description="crowd size")
+    peds: int = Field(ge=0, le=MAX_PEDS, description="crowd size")
     perception: Perception = "mht"
     goals: int = Field(25, ge=1, description="legs per trial (goals of the sequence)")
-    seed: int = Field(0, ge=0, description="base seed; trial i uses SeedSequence(seed, "
-                                           "spawn_key=(i,))")
+    seed: int = Field(0, ge=0, le=MAX_SEED,
+                      description="base seed; trial i uses SeedSequence(seed, spawn_key=(i,))")
     protocol: ProtocolConfig = ProtocolConfig()
 
     @model_validator(mode="after")

@@ -26,6 +26,7 @@ from navkit.eval.config import PERCEPTION_MODES, EvalConfig, ProtocolConfig, sce
 from navkit.eval.executors import Event
 from navkit.eval.protocol import TrialTask, aborted_legs, planner_source, resolve_planner
 from navkit.eval.store import Store, navkit_version
+from navkit.scenario import MAX_PEDS, MAX_SEED
 
 #: Decision rates of planners whose published configuration fixes one, used when neither the
 #: command line nor the planner class (a ``control_hz`` attribute) says otherwise: ROS
@@ -100,8 +101,11 @@ def prepare(planner: str, world: str, peds: int | None = None, perception: str =
         if rate:
             protocol = protocol.model_copy(update={"control_hz": float(rate)})
     n_peds = scenario.crowd.size if peds is None else int(peds)
-    if n_peds < 0:
-        raise EvalError("--peds must be >= 0")
+    if not 0 <= n_peds <= MAX_PEDS:
+        raise EvalError(f"--peds {n_peds}: crowd sizes must lie in 0..{MAX_PEDS}")
+    if not 0 <= int(seed) <= MAX_SEED:
+        raise EvalError(f"--seed {seed}: seeds must lie in 0..2^63-1 (they are stored as "
+                        "64-bit integers)")
     goals = len(scenario.goals) if goals is None else int(goals)
     if goals < 1:
         raise EvalError("--goals must be >= 1")

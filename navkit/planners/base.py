@@ -72,9 +72,10 @@ class PlannerParams(BaseModel):
     """Base of every planner's ``Params``: frozen, unknown keys rejected.
 
     Every field must carry a ``description`` that states its unit (``[m]``, ``[s]``, ``[-]``).
+    Numbers must be finite (``-P sim_time=inf`` is refused, not stored as null).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     @classmethod
     def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
