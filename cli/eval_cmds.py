@@ -15,7 +15,18 @@ from typing import Any, TypeVar
 
 import typer
 
-from navkit.cli.common import fail, format_rows, guarded, print_rows, print_text
+from navkit.cli.common import (
+    ProgressLine,
+    choose,
+    fail,
+    format_rows,
+    guarded,
+    planner_name,
+    plural,
+    print_rows,
+    print_text,
+    world_name,
+)
 
 T = TypeVar("T")
 
@@ -70,9 +81,58 @@ def _note(msg: str) -> None:
     typer.echo(msg, err=True)
 
 
-def _check_format(fmt: str, allowed: tuple[str, ...]) -> None:
-    if fmt not in allowed:
-        fail([f"--format {fmt}: choose one of {', '.join(allowed)}"])
+def _check_format(fmt: str, allowed: tuple[str, ...]) -> str:
+    return choose(fmt, allowed, "--format")
+
+
+def _progress_interval() -> float:
+    """Seconds between progress lines without a terminal ($NAVKIT_PROGRESS_S, default 10)."""
+    import os
+
+    try:
+        return max(0.0, float(os.environ.get("NAVKIT_PROGRESS_S", "10")))
+    except ValueError:
+        return 10.0
+
+
+def _planner_specs(planners: list[str], params: list[str]) -> tuple[list[str], list[str]]:
+    """Planner names as the registry spells them (``DWA`` -> ``dwa``); a ``module:Class`` or
+    ``file.py:Class`` whose class registered a name becomes that name, so that its rows are
+    labelled with it. ``-P SPEC/key=value`` follows the renaming."""
+    from navkit.eval.protocol import load_builtin_planners
+    from navkit.planners.base import get_planner
+
+    load_builtin_planners()
+    out: list[str] = []
+    renamed: dict[str, str] = {}
+    for p in planners:
+        name = planner_name(p)
+        if ":" in p:
+            cls = _guard(lambda p=p: get_planner(p))
+            reg = getattr(cls, "name", None)
+            if reg and _guard(lambda reg=reg: _registered(reg)) is cls:
+                name = reg
+        renamed[p] = name
+        out.append(name)
+    fixed = []
+    for a in params:
+        head, sep, rest = a.partition("=")
+        spec, slash, key = head.rpartition("/")
+        if slash and spec in renamed:
+            a = f"{renamed[spec]}/{key}{sep}{rest}"
+        elif slash and planner_name(spec) in out:
+            a = f"{planner_name(spec)}/{key}{sep}{rest}"
+        fixed.append(a)
+    return out, fixed
+
+
+def _registered(name: str):
+    from navkit.planners.base import PlannerNotFoundError, get_planner
+
+    try:
+        return get_planner(name)
+    except PlannerNotFoundError:
+        return None
 
 
 def _parse_peds(peds: str | None) -> list[int | None]:
@@ -204,11 +264,15 @@ def _run_configs(prepared: list[Any], trials: int, store: Any, workers: int,
                                     show_eta=True, show_pos=True)
             state["bar"] = bar
             bar.__enter__()
+        elif progress and total:  # a log or a pipe: a line at a steady interval
+            state["line"] = ProgressLine(total, "legs", _progress_interval())
 
     def on_progress(n: int) -> None:
         state["done"] += n
         if state["bar"] is not None:
             state["bar"].update(n)
+        elif state.get("line") is not None:
+            state["line"].update(n)
 
     def finish_bar() -> None:
         if state["bar"] is not None:
@@ -245,7 +309,8 @@ def _run_configs(prepared: list[Any], trials: int, store: Any, workers: int,
 
 def eval_cmd(
     planner: list[str] = typer.Option(..., "--planner", "-p",
-                                      help="planner name or module:Class (repeatable)"),
+                                      help="planner name, module:Class or path/to/file.py:Class "
+                                           "(repeatable)"),
     world: str = typer.Option("lobby", "--world", "-w",
                               help="built-in world name or file; 'barn': the BARN benchmark "
                                    "(every world of --split)"),
@@ -260,6 +325,9 @@ def eval_cmd(
     perception: str | None = typer.Option(None, "--perception",
                                           help="mht | gnn | ground-truth (default: mht; "
                                                "ground-truth for BARN)"),
+    all_trials: bool = typer.Option(False, "--all-trials",
+                                    help="report every stored trial of a run, not just the "
+                                         "first --trials"),
     workers: int = typer.Option(1, "--workers", "-j", min=1, help="local worker processes"),
     scheduler: str | None = typer.Option(None, "--scheduler",
                                          help="Dask scheduler address, tcp://HOST:PORT"),
@@ -293,7 +361,16 @@ def eval_cmd(
     from navkit.eval import barn_suite
     from navkit.eval.runner import prepare, summarize
 
-    _check_format(fmt, EVAL_FORMATS)
+    fmt = _check_format(fmt, EVAL_FORMATS)
+    planner, param = _planner_specs(list(planner), list(param))
+    if perception is not None:
+        perception = choose(perception, PERCEPTIONS, "--perception")
+    if on_collision is not None:
+        on_collision = choose(on_collision, ("end", "continue"), "--on-collision")
+    if world.lower() == barn_suite.SUITE_NAME:
+        world = barn_suite.SUITE_NAME
+        split = choose(split, ("train", "test", "all"), "--split")
+    world = world_name(world)
     sizes = _parse_peds(peds)
     extra = _protocol_assignments(protocol)
     flags = {**extra, **{k: v for k, v in dict(
@@ -321,9 +398,11 @@ def eval_cmd(
         if suite:
             rows = _guard(lambda: barn_suite.barn_rows(st, report.run_ids))
         else:
-            rows = [_guard(lambda r=r: summarize(st, r)) for r in report.run_ids]
-        _note(f"stored in {st.path}: {report.trials_run} trials computed, "
+            limit = None if all_trials else trials
+            rows = [_guard(lambda r=r: summarize(st, r, limit)) for r in report.run_ids]
+        _note(f"stored in {st.path}: {plural(report.trials_run, 'trial')} computed, "
               f"{report.trials_skipped} already stored ({report.wall_s:.1f} s)")
+        _note_sizes(rows, all_trials)
     if suite:
         print_text(_barn_text(rows, fmt), fmt)
     else:
@@ -355,6 +434,18 @@ def _check_errors(rows: list[dict[str, Any]]) -> None:
         raise typer.Exit(ALL_LEGS_ERRORED)
 
 
+def _note_sizes(rows: list[dict[str, Any]], all_trials: bool) -> None:
+    """Say so when the rows hold different numbers of trials or legs."""
+    sizes = {(r.get("trials"), r.get("legs")) for r in rows if "legs" in r}
+    if len(sizes) > 1:
+        _note("note: the rows hold different numbers of trials / legs (see the trials and legs "
+              "columns)" + ("" if all_trials else "; a run with missing trials is shown with "
+                            "the trials it has"))
+
+
+PERCEPTIONS = ("mht", "gnn", "ground-truth")
+
+
 def _barn_text(rows: list[dict[str, Any]], fmt: str) -> str:
     """BARN score rows as text: JSON and CSV carry every field (CSV without the run ids),
     the tables the formatted ones."""
@@ -376,7 +467,7 @@ def runs_cmd(store: Path | None = typer.Option(None, "--store", help=STORE_HELP)
     """List the stored runs."""
     import datetime
 
-    _check_format(fmt, ("table", "json", "csv"))
+    fmt = _check_format(fmt, ("table", "json", "csv"))
     st = _open_store(store, create=False)
     with st:
         infos = _guard(st.runs)
@@ -408,34 +499,63 @@ def _run_ids(st: Any, refs: list[str]) -> list[str]:
     return ids
 
 
-def _rows_for(st: Any, ids: list[str]) -> list[dict[str, Any]]:
+def _rows_for(st: Any, ids: list[str], trials: int | None = None) -> list[dict[str, Any]]:
     from navkit.eval.runner import summarize
 
-    rows = [_guard(lambda r=r: summarize(st, r)) for r in ids]
+    rows = [_guard(lambda r=r: summarize(st, r, trials)) for r in ids]
     return [r for r in rows if r["legs"]]
+
+
+def _aligned(md: str) -> str:
+    """A Markdown table with its columns padded (still Markdown, readable in a terminal)."""
+    out: list[str] = []
+    block: list[list[str]] = []
+
+    def flush() -> None:
+        if not block:
+            return
+        widths = [max(len(r[k]) for r in block if k < len(r)) for k in range(len(block[0]))]
+        for r in block:
+            if set("".join(r)) <= set("-:"):
+                r = ["-" * w for w in widths]
+            out.append("| " + " | ".join(c.ljust(w) for c, w in zip(r, widths,
+                                                                    strict=False)) + " |")
+        block.clear()
+
+    for line in md.splitlines():
+        if line.startswith("|"):
+            block.append([c.strip() for c in line.strip().strip("|").split("|")])
+        else:
+            flush()
+            out.append(line)
+    flush()
+    return "\n".join(out) + "\n"
 
 
 def report_cmd(runs: list[str] = typer.Argument(None, help="run ids or labels (default: all)"),
                store: Path | None = typer.Option(None, "--store", help=STORE_HELP),
-               fmt: str = typer.Option("md", "--format", help="md | latex | csv | json"),
+               fmt: str = typer.Option("table", "--format",
+                                       help="table (Markdown, aligned) | md | latex | csv | "
+                                            "json"),
                metric: list[str] = typer.Option([], "--metric", "-m",
                                                 help="metrics to show (default: the paper's "
                                                      "four; repeatable)"),
+               trials: int | None = typer.Option(None, "--trials", min=1,
+                                                 help="only the first N complete trials of "
+                                                      "each run (default: all)"),
                out: Path | None = typer.Option(None, "--out", help="write to a file")) -> None:
     """Stored results laid out like the paper's Tables II-IV (planners across); BARN runs
     as one score row per planner."""
     from navkit.eval.barn_suite import barn_rows, is_barn_run
     from navkit.report.tables import METRICS, PAPER_METRICS, render_table
 
-    _check_format(fmt, ("md", "latex", "csv", "json"))
-    for m in metric:
-        if m not in METRICS:
-            fail([f"--metric {m}: unknown; choose from {', '.join(METRICS)}"])
+    fmt = _check_format(fmt, ("table", "md", "latex", "csv", "json"))
+    metric = [choose(m, tuple(METRICS), "--metric") for m in metric]
     st = _open_store(store, create=False)
     with st:
         ids = _run_ids(st, list(runs or []))
         barn_ids = [r for r in ids if is_barn_run(st.config(r))]
-        rows = _rows_for(st, [r for r in ids if r not in barn_ids])
+        rows = _rows_for(st, [r for r in ids if r not in barn_ids], trials)
         barn = _guard(lambda: barn_rows(st, barn_ids)) if barn_ids else []
     if not rows and not barn:
         fail(["the selected runs have no complete trials yet"])
@@ -444,10 +564,13 @@ def report_cmd(runs: list[str] = typer.Argument(None, help="run ids or labels (d
     if fmt == "json":
         text = json.dumps({"runs": rows, "barn": barn} if barn else rows, indent=2) + "\n"
     else:
-        parts = [render_table(rows, fmt, tuple(metric) or PAPER_METRICS)] if rows else []
+        md = "md" if fmt == "table" else fmt
+        parts = [render_table(rows, md, tuple(metric) or PAPER_METRICS)] if rows else []
         if barn:
-            parts.append(_barn_text(barn, fmt))
+            parts.append(_barn_text(barn, md))
         text = "\n".join(parts)
+        if fmt == "table":
+            text = _aligned(text)
     if out is None:
         typer.echo(text, nl=False)
     else:
@@ -458,18 +581,32 @@ def report_cmd(runs: list[str] = typer.Argument(None, help="run ids or labels (d
 # --------------------------------------------------------------------------- compare
 
 
-def compare_cmd(run_a: str = typer.Argument(..., help="baseline run id or label"),
-                run_b: str = typer.Argument(..., help="run to compare with it"),
+def compare_cmd(run_a: str = typer.Argument(..., help="baseline: run id, label or planner"),
+                run_b: str = typer.Argument(..., help="compared with it: run id, label or "
+                                                      "planner"),
+                world: str | None = typer.Option(None, "--world", "-w",
+                                                 help="with planner names: the world"),
+                peds: int | None = typer.Option(None, "--peds", min=0,
+                                                help="with planner names: the crowd size"),
+                perception: str | None = typer.Option(None, "--perception",
+                                                      help="with planner names: mht | gnn | "
+                                                           "ground-truth"),
                 store: Path | None = typer.Option(None, "--store", help=STORE_HELP),
                 fmt: str = typer.Option("table", "--format",
                                         help="table | json | csv | md")) -> None:
-    """Paired differences B - A with 95% intervals and a test of the success difference."""
-    from navkit.eval.compare import compare_runs
+    """Paired differences B - A with 95% intervals and a test of the success difference.
+    Runs by id, label or planner name (``navkit compare dwa drlvo --world lobby --peds 35``)."""
+    from navkit.eval.compare import compare_runs, select_runs
 
-    _check_format(fmt, ("table", "json", "csv", "md"))
+    fmt = _check_format(fmt, ("table", "json", "csv", "md"))
+    if perception is not None:
+        perception = choose(perception, PERCEPTIONS, "--perception")
+    world = None if world is None else world_name(world)
     st = _open_store(store, create=False)
     with st:
-        ids = _guard(lambda: st.resolve([run_a]) + st.resolve([run_b]))
+        infos = _guard(st.runs)
+        ids = _guard(lambda: select_runs(infos, [run_a, run_b], st.resolve, world, peds,
+                                         perception))
         if len(ids) != 2:
             fail(["give two different runs"])
         rows, problems = _guard(lambda: compare_runs(st, ids[0], ids[1]))
@@ -495,12 +632,17 @@ def _check_image(out: Path, kinds: tuple[str, ...] = (".png", ".pdf", ".svg")) -
 def plot_histograms(runs: list[str] = typer.Argument(None, help="run ids or labels (default: "
                                                                  "all runs of lobby, 35 peds)"),
                     out: Path = typer.Option(..., "--out", help="image file (.png/.pdf/.svg)"),
+                    layout: str = typer.Option("grouped", "--layout",
+                                               help="grouped (one chart, a bar per planner) | "
+                                                    "panels (one panel per planner, as the "
+                                                    "paper's Fig. 6)"),
                     store: Path | None = typer.Option(None, "--store", help=STORE_HELP)
                     ) -> None:
     """The paper's Fig. 6: linear velocity (0.1 m/s bins) and |w|/w_max (0.25 bins)."""
-    from navkit.report.histograms import histogram_series, save_histograms
+    from navkit.report.histograms import histogram_series, histogram_title, save_histograms
 
     _check_image(out)
+    layout = choose(layout, ("grouped", "panels"), "--layout")
     st = _open_store(store, create=False)
     with st:
         if runs:
@@ -512,7 +654,8 @@ def plot_histograms(runs: list[str] = typer.Argument(None, help="run ids or labe
         if not ids:
             fail(["no stored runs to plot; run `navkit eval` first"])
         series = _guard(lambda: histogram_series(st, ids))
-    save_histograms(series, out, title="commands per velocity bin")
+        title = histogram_title([st.config(i) for i in ids])
+    save_histograms(series, out, title=title, layout=layout)
     _note(f"wrote {out} ({len(series)} runs)")
 
 
@@ -576,7 +719,9 @@ def bench_eval(
 
     from navkit.eval.runner import prepare
 
-    _check_format(fmt, ("table", "json", "csv"))
+    fmt = _check_format(fmt, ("table", "json", "csv"))
+    planner = _planner_specs([planner], [])[0][0]
+    perception = choose(perception, PERCEPTIONS, "--perception")
     prep = _guard(lambda: prepare(planner, world, peds, perception, goals, 0, (), None))
     base_ms = _sim_step_ms(prep.scenario_json, peds)
     with tempfile.TemporaryDirectory() as tmp:
@@ -636,7 +781,7 @@ def reproduce_cmd(
     out: Path = typer.Option(Path("navkit-reproduce"), "--out", help="report folder"),
     workers: int = typer.Option(1, "--workers", "-j", min=1),
     scheduler: str | None = typer.Option(None, "--scheduler"),
-    perception: str = typer.Option("mht", "--perception"),
+    perception: str = typer.Option("mht", "--perception", help="mht | gnn | ground-truth"),
     seed: int = typer.Option(0, "--seed", min=0),
     store: Path | None = typer.Option(None, "--store", help=STORE_HELP),
     progress: bool = typer.Option(True, "--progress/--no-progress"),
@@ -646,7 +791,10 @@ def reproduce_cmd(
     from navkit.eval.reproduce import available_planner_names, configurations, write_report
     from navkit.eval.runner import prepare
 
-    names = list(planner) or available_planner_names()
+    perception = choose(perception, PERCEPTIONS, "--perception")
+    table = [choose(t, ("densities", "environments25", "environments35"), "--table")
+             for t in table]
+    names = _planner_specs(list(planner), [])[0] or available_planner_names()
     if not names:
         fail(["no planner can be constructed with its defaults"])
     n_trials, goals = (1, 5) if quick else (4, None)
@@ -662,7 +810,7 @@ def reproduce_cmd(
                               "reproduce-quick" if quick else "reproduce")
         files = _guard(lambda: write_report(st, report.run_ids, out, quick=quick,
                                             wall_s=time.perf_counter() - tic, tables=table))
-    _note(f"wrote {out}/ ({', '.join(files)}); {report.trials_run} trials computed, "
+    _note(f"wrote {out}/ ({', '.join(files)}); {plural(report.trials_run, 'trial')} computed, "
           f"{report.trials_skipped} reused, {time.perf_counter() - tic:.1f} s")
 
 

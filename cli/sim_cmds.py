@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from navkit.cli.common import fail, guarded, print_rows
+from navkit.cli.common import choose, fail, guarded, print_rows, world_name
 
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks (printed, never asserted).")
 
@@ -29,7 +29,7 @@ def sim(world: str = typer.Option("lobby", "--world", help="built-in world name 
     from navkit.sim.engine import Simulation
     from navkit.world.catalog import load_world
 
-    sc = guarded(lambda: load_world(world))
+    sc = guarded(lambda: load_world(world_name(world)))
     simulation = guarded(lambda: Simulation(sc, peds=peds, seed=seed))
     snap = guarded(simulation.reset)
     pilot = Autopilot(simulation)
@@ -62,6 +62,7 @@ def bench_sim(world: str = typer.Option("lobby", "--world"),
     from navkit.sim.bench import bench_sim as run
     from navkit.world.catalog import load_world
 
-    sc = guarded(lambda: load_world(world))
+    fmt = choose(fmt, ("table", "json", "csv"), "--format")
+    sc = guarded(lambda: load_world(world_name(world)))
     sizes = guarded(lambda: [int(p) for p in peds.split(",") if p.strip()])
     print_rows(run(sc, sizes, steps=steps), fmt)

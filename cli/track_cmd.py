@@ -12,12 +12,14 @@ from typing import Any
 
 import typer
 
-from navkit.cli.common import fail, guarded, print_rows
+from navkit.cli.common import choose, fail, guarded, print_rows, world_name
 
-#: Columns of the table output, in order.
-TABLE_COLUMNS = ("tracker", "detector", "peds", "mota", "motp", "id_switches",
-                 "fragmentations", "false_positives", "misses", "ospa", "velocity_rmse",
-                 "frame_ms_median", "frame_ms_p99")
+#: Columns of the table output, in order: result key -> column heading (with its unit).
+TABLE_COLUMNS = {"tracker": "tracker", "detector": "detector", "peds": "peds",
+                 "mota": "mota", "motp": "motp_m", "id_switches": "id_switches",
+                 "fragmentations": "fragmentations", "false_positives": "false_positives",
+                 "misses": "misses", "ospa": "ospa_m", "velocity_rmse": "velocity_rmse_mps",
+                 "frame_ms_median": "frame_ms_median", "frame_ms_p99": "frame_ms_p99"}
 
 
 def register(app: typer.Typer) -> None:
@@ -62,16 +64,14 @@ def track(world: str = typer.Option("lobby", "--world", help="built-in world nam
     from navkit.tracking.base import tracker_class
     from navkit.world.catalog import load_world
 
-    if fmt not in ("table", "json"):
-        fail([f"--format {fmt}: expected table or json"])
-    if detector not in ("camera", "lidar"):
-        fail([f"--detector {detector}: expected camera or lidar"])
+    fmt = choose(fmt, ("table", "json"), "--format")
+    detector = choose(detector, ("camera", "lidar"), "--detector")
     if out is not None and out.suffix.lower() != ".gif":
         fail([f"--out {out}: expected a .gif file"])
-    names = list(dict.fromkeys([tracker, *_names(compare)]))
+    names = list(dict.fromkeys(n.lower() for n in [tracker, *_names(compare)]))
     for name in names:
         guarded(lambda name=name: tracker_class(name))
-    sc = guarded(lambda: load_world(world))
+    sc = guarded(lambda: load_world(world_name(world)))
 
     from navkit.tracking.runner import run_trackers
 
@@ -90,7 +90,7 @@ def track(world: str = typer.Option("lobby", "--world", help="built-in world nam
     if fmt == "json":
         print_rows([_clean(r) for r in rows], "json")
     else:
-        print_rows([{k: _clean(r)[k] for k in TABLE_COLUMNS} for r in rows], "table")
+        print_rows([{h: _clean(r)[k] for k, h in TABLE_COLUMNS.items()} for r in rows], "table")
     if out is not None:
         from navkit.sensors.detector import make_detector
         from navkit.sim.engine import static_world
@@ -172,10 +172,12 @@ def bench_tracking_command(
     from navkit.tracking.runner import bench_tracking
     from navkit.world.catalog import load_world
 
-    names = _names([trackers])
+    fmt = choose(fmt, ("table", "json", "csv"), "--format")
+    detector = choose(detector, ("camera", "lidar"), "--detector")
+    names = [n.lower() for n in _names([trackers])]
     for name in names:
         guarded(lambda name=name: tracker_class(name))
-    sc = guarded(lambda: load_world(world))
+    sc = guarded(lambda: load_world(world_name(world)))
     sizes = guarded(lambda: [int(p) for p in peds.split(",") if p.strip()])
     rows = guarded(lambda: bench_tracking(sc, sizes, names, detector, steps, seed,
                                           clutter=clutter))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from navkit.cli.common import fail, guarded, print_rows
+from navkit.cli.common import choose, fail, guarded, print_rows, world_name
 
 
 def register(app: typer.Typer) -> None:
@@ -17,7 +17,7 @@ def register(app: typer.Typer) -> None:
     app.command("schema")(schema)
 
 
-def worlds(fmt: str = typer.Option("table", "--format", help="table | json | csv"),
+def worlds(fmt: str = typer.Option("table", "--format", help="table | json | csv | md"),
            all_worlds: bool = typer.Option(False, "--all", help="also list every generated "
                                            "BARN world (barn-0 .. barn-349) with its "
                                            "difficulty metrics")) -> None:
@@ -26,6 +26,7 @@ def worlds(fmt: str = typer.Option("table", "--format", help="table | json | csv
     from navkit.world.barn import catalog_note, catalog_rows
     from navkit.world.catalog import builtin_world_names, load_world
 
+    fmt = choose(fmt, ("table", "json", "csv", "md"), "--format")
     rows = []
     for name in builtin_world_names():
         sc = load_world(name)
@@ -54,16 +55,20 @@ def show(world: str = typer.Argument(..., help="built-in world name or scenario 
     from navkit.sim.engine import static_world
     from navkit.world.catalog import load_world
 
-    sc = guarded(lambda: load_world(world))
+    sc = guarded(lambda: load_world(world_name(world)))
     save_scenario_figure(sc, static_world(sc)[0], out)
     typer.echo(f"wrote {out}")
 
 
 def validate(files: list[Path] = typer.Argument(..., help="scenario YAML files")) -> None:
-    """Check scenario files; print one line per problem (file, key path, expectation)."""
+    """Check scenario files; print one line per problem (file, key path, expectation).
+    Exit status 1 when a file has problems, 2 when a file cannot be read."""
     from navkit.scenario import ScenarioError, load_scenario
 
     problems: list[str] = []
+    unreadable = [f for f in files if not f.is_file()]
+    if unreadable:
+        fail([f"{f}: no such file" for f in unreadable])
     for f in files:
         try:
             sc = load_scenario(f)
@@ -72,7 +77,7 @@ def validate(files: list[Path] = typer.Argument(..., help="scenario YAML files")
             continue
         typer.echo(f"{f}: ok (scenario '{sc.name}', {len(sc.goals)} goals)")
     if problems:
-        fail(problems, code=1)
+        fail(problems, code=1)  # the verdict "invalid", as linters give it
 
 
 def schema(out: Path | None = typer.Option(None, "--out", help="write to a file")) -> None:

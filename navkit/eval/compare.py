@@ -6,16 +6,25 @@ B's mean over the pairs, the difference B - A with a paired bootstrap 95% interv
 p-value: McNemar's exact test for the rates (success, collision, timeout), the paired
 bootstrap for the continuous metrics. The paper's averages (time, length, speed) are compared
 on the legs that both runs completed successfully.
+
+``decision_ms_mean`` is, as in ``navkit eval`` and ``navkit report``, the mean over every
+decision (pooled: each leg weighted by its number of decisions), not the mean of the legs'
+means; its interval resamples the pairs of legs as well.
+
+Runs are named by id, label or planner (:func:`select_runs`): ``navkit compare dwa drlvo
+--world lobby --peds 35``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from navkit.eval.aggregate import COUNTED
 from navkit.eval.stats import mcnemar_exact, paired_bootstrap
+from navkit.eval.store import StoreError
 
 RATE_METRICS = (("success_rate", "success"), ("collision_rate", "collision"),
                 ("timeout_rate", "timeout"))
@@ -26,8 +35,7 @@ MEAN_METRICS = (("avg_time_s", "time_s", True), ("avg_length_m", "path_length_m"
                 ("min_ttc_s", "min_ttc_s", False),
                 ("path_irregularity_radpm", "path_irregularity_radpm", True),
                 ("linear_jerk_mps3", "linear_jerk_mps3", True),
-                ("angular_jerk_radps3", "angular_jerk_radps3", True),
-                ("decision_ms_mean", "decision_ms_mean", False))
+                ("angular_jerk_radps3", "angular_jerk_radps3", True))
 
 
 def pairing_problems(a: Any, b: Any) -> list[str]:
@@ -71,7 +79,99 @@ def compare_legs(legs_a: list[dict[str, Any]], legs_b: list[dict[str, Any]]
                      "b": _r(xb.mean()) if pairs else None, "diff": _r(boot["diff"]),
                      "ci_low": _r(boot["ci_low"]), "ci_high": _r(boot["ci_high"]),
                      "p_value": _r(boot["p_value"], 6), "test": "paired bootstrap"})
+    rows.append(_decision_row(keys, ia, ib))
     return rows
+
+
+def _decision_row(keys: list[tuple[int, int]], ia: dict, ib: dict,
+                  n_boot: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """Pooled mean decision time of A and B over the paired legs (each leg's mean weighted by
+    its decision count), the difference and a paired bootstrap over legs."""
+    def sums(leg: dict[str, Any]) -> tuple[float, float] | None:
+        m, n = leg.get("decision_ms_mean"), leg.get("decisions")
+        if m is None or not n or not np.isfinite(float(m)):
+            return None
+        return float(m) * float(n), float(n)
+
+    pairs = [(sums(ia[k]), sums(ib[k])) for k in keys]
+    pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
+    row: dict[str, Any] = {"metric": "decision_ms_mean", "n": len(pairs), "a": None,
+                           "b": None, "diff": None, "ci_low": None, "ci_high": None,
+                           "p_value": None, "test": "paired bootstrap (pooled)"}
+    if not pairs:
+        return row
+    arr = np.array([[a[0], a[1], b[0], b[1]] for a, b in pairs], dtype=float)
+
+    def diff(x: np.ndarray) -> np.ndarray:
+        return x[..., 2].sum(-1) / x[..., 3].sum(-1) - x[..., 0].sum(-1) / x[..., 1].sum(-1)
+
+    rng = np.random.default_rng(seed)
+    boots = diff(arr[rng.integers(0, len(arr), size=(n_boot, len(arr)))])
+    d = float(diff(arr))
+    lo, hi = np.quantile(boots, [0.025, 0.975])
+    share = min(float((boots <= 0).mean()), float((boots >= 0).mean()))
+    row.update(a=_r(arr[:, 0].sum() / arr[:, 1].sum()), b=_r(arr[:, 2].sum() / arr[:, 3].sum()),
+               diff=_r(d), ci_low=_r(lo), ci_high=_r(hi),
+               p_value=_r(1.0 if d == 0 and np.all(boots == 0)
+                          else min(1.0, max(2.0 * share, 1.0 / n_boot)), 6))
+    return row
+
+
+def select_runs(runs: Sequence[Any], refs: Sequence[str], resolve: Any, world: str | None = None,
+                peds: int | None = None, perception: str | None = None) -> list[str]:
+    """Run ids for ``refs``, each a run id, id prefix or label (``resolve``, the store's), or a
+    planner name (its label with parameters, ``mpc[solver=osqp]``, works too; case does not
+    matter) narrowed by ``world``, ``peds`` and ``perception``. When a planner name still
+    matches several runs, the ones paired with the other references' runs are preferred;
+    what remains ambiguous raises ``LookupError`` with the candidates."""
+    from navkit.eval.runner import planner_label
+
+    def candidates(ref: str) -> list[Any]:
+        low = ref.lower()
+        hits = [r for r in runs if r.legs and low in (r.config.planner.lower(),
+                                                       planner_label(r.config).lower())]
+        if world is not None:
+            hits = [r for r in hits if r.config.world == world]
+        if peds is not None:
+            hits = [r for r in hits if r.config.peds == peds]
+        if perception is not None:
+            hits = [r for r in hits if r.config.perception == perception]
+        return hits
+
+    by_id = {r.run_id: r for r in runs}
+    picked: list[list[Any]] = []
+    for ref in refs:
+        try:
+            picked.append([by_id[i] for i in resolve([ref])])
+            continue
+        except StoreError as exc:
+            if "matches several runs" in str(exc):
+                raise LookupError(str(exc)) from None
+        hits = candidates(ref)
+        if not hits:
+            raise LookupError(f"no stored run matches {ref!r}: not a run id, label or planner "
+                              "with stored legs" + _narrowing(world, peds, perception)
+                              + " (see `navkit runs`)")
+        picked.append(hits)
+    if len(picked) == 2 and (len(picked[0]) > 1 or len(picked[1]) > 1):
+        paired = [(a, b) for a in picked[0] for b in picked[1]
+                  if a.run_id != b.run_id and a.config.perception == b.config.perception
+                  and not pairing_problems(a.config, b.config)]
+        if len(paired) == 1:
+            picked = [[paired[0][0]], [paired[0][1]]]
+    for ref, hits in zip(refs, picked, strict=True):
+        if len(hits) > 1:
+            listed = "; ".join(f"{r.run_id} ({planner_label(r.config)}, {r.config.world}, "
+                               f"{r.config.peds} peds, {r.config.perception})" for r in hits)
+            raise LookupError(f"{ref!r} matches {len(hits)} runs: {listed}; narrow it with "
+                              "--world, --peds or --perception, or give a run id")
+    return [hits[0].run_id for hits in picked]
+
+
+def _narrowing(world: str | None, peds: int | None, perception: str | None) -> str:
+    parts = [f"{k} {v}" for k, v in (("world", world), ("peds", peds),
+                                      ("perception", perception)) if v is not None]
+    return f" ({', '.join(parts)})" if parts else ""
 
 
 def compare_runs(store: Any, run_a: str, run_b: str) -> tuple[list[dict[str, Any]], list[str]]:
@@ -80,4 +180,4 @@ def compare_runs(store: Any, run_a: str, run_b: str) -> tuple[list[dict[str, Any
     return compare_legs(store.legs(run_a), store.legs(run_b)), pairing_problems(ca, cb)
 
 
-__all__ = ["compare_legs", "compare_runs", "pairing_problems"]
+__all__ = ["compare_legs", "compare_runs", "pairing_problems", "select_runs"]

@@ -202,10 +202,10 @@ def evaluate(store: Store, prepared: Sequence[Prepared], trials: int, executor: 
     return report
 
 
-def decision_times(store: Store, run_id: str) -> np.ndarray:
-    """Every decision time [ms] of a run's complete trials."""
-    parts = [log["decision_ms"] for _, _, log in store.step_logs(run_id)
-             if "decision_ms" in log]
+def decision_times(store: Store, run_id: str, trials: set[int] | None = None) -> np.ndarray:
+    """Every decision time [ms] of a run's complete trials (of those in ``trials``)."""
+    parts = [log["decision_ms"] for t, _, log in store.step_logs(run_id)
+             if "decision_ms" in log and (trials is None or t in trials)]
     if not parts:
         return np.zeros(0)
     d = np.concatenate(parts).astype(float)
@@ -224,17 +224,19 @@ def planner_label(cfg: EvalConfig) -> str:
     return f"{cfg.planner}[{','.join(changed)}]" if changed else cfg.planner
 
 
-def summarize(store: Store, run_id: str) -> dict[str, Any]:
+def summarize(store: Store, run_id: str, trials: int | None = None) -> dict[str, Any]:
     """One row: the configuration's key fields and the aggregate metrics of its complete
-    trials (see :mod:`navkit.eval.aggregate`). ``label`` is :func:`planner_label`;
-    ``first_error`` the error of the first leg that ended in error (None when none did)."""
+    trials (see :mod:`navkit.eval.aggregate`); with ``trials``, of the first ``trials``
+    complete ones only. ``label`` is :func:`planner_label`; ``first_error`` the error of the
+    first leg that ended in error (None when none did)."""
     cfg = store.config(run_id)
-    trials = len(store.complete_trials(run_id))
+    done = sorted(store.complete_trials(run_id))
+    keep = set(done if trials is None else done[:trials])
     row: dict[str, Any] = {"run_id": run_id, "planner": cfg.planner,
                            "label": planner_label(cfg), "world": cfg.world,
-                           "peds": cfg.peds, "perception": cfg.perception, "trials": trials}
-    legs = store.legs(run_id)
-    row.update(aggregate(legs, decision_times(store, run_id)))
+                           "peds": cfg.peds, "perception": cfg.perception, "trials": len(keep)}
+    legs = [lg for lg in store.legs(run_id) if lg["trial"] in keep]
+    row.update(aggregate(legs, decision_times(store, run_id, keep)))
     row["first_error"] = next((str(lg.get("error")) for lg in legs
                                if lg.get("outcome") == "error"), None)
     return row

@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import difflib
 import importlib
+import os
 import re
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -199,9 +201,16 @@ def _entry_points() -> dict[str, metadata.EntryPoint]:
 
 
 def _load_path(path: str) -> type[Planner]:
-    module_name, _, attr = path.partition(":")
+    """``package.module:Class`` (a module in the current directory is found too) or
+    ``path/to/file.py:Class``."""
+    module_name, _, attr = path.rpartition(":")
+    if not module_name:
+        module_name, attr = attr, ""
     try:
-        obj: Any = importlib.import_module(module_name)
+        if module_name.endswith(".py") or "/" in module_name or os.sep in module_name:
+            obj: Any = _import_file(module_name, path)
+        else:
+            obj = _import_module_here(module_name)
     except ImportError as exc:
         raise PlannerNotFoundError(f"planner {path!r} not found: cannot import module "
                                    f"{module_name!r} ({exc})") from exc
@@ -211,6 +220,50 @@ def _load_path(path: str) -> type[Planner]:
                                        f"has no attribute {attr!r}")
         obj = getattr(obj, part)
     return _check_planner_class(obj, path)
+
+
+def _import_module_here(name: str) -> Any:
+    """``importlib.import_module``; a module that is not importable from ``sys.path`` is
+    looked up in the current directory as well (as ``python -m`` would find it)."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        here = os.getcwd()
+        if exc.name != name.split(".")[0] or here in sys.path or "" in sys.path:
+            raise
+    sys.path.insert(0, here)
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(here)
+
+
+def _import_file(file: str, spec: str) -> Any:
+    """The module of a Python file (imported once per file, as module ``<stem>`` unless that
+    name is taken by another module)."""
+    import importlib.util
+
+    p = os.path.abspath(os.path.expanduser(file))
+    if not os.path.isfile(p):
+        raise PlannerNotFoundError(f"planner {spec!r} not found: no file {file!r}")
+    stem = os.path.splitext(os.path.basename(p))[0]
+    for mod in list(sys.modules.values()):
+        if getattr(mod, "__file__", None) and os.path.abspath(mod.__file__) == p:
+            return mod
+    name = stem if stem.isidentifier() and stem not in sys.modules else \
+        f"navkit_planner_file_{abs(hash(p)):x}"
+    loader_spec = importlib.util.spec_from_file_location(name, p)
+    if loader_spec is None or loader_spec.loader is None:
+        raise PlannerNotFoundError(f"planner {spec!r}: {file!r} is not a Python file")
+    module = importlib.util.module_from_spec(loader_spec)
+    sys.modules[name] = module
+    try:
+        loader_spec.loader.exec_module(module)
+    except Exception as exc:
+        del sys.modules[name]
+        raise PlannerNotFoundError(f"planner {spec!r}: {file!r} failed to import: "
+                                   f"{type(exc).__name__}: {exc}") from exc
+    return module
 
 
 def _check_planner_class(obj: Any, origin: str) -> type[Planner]:

@@ -71,37 +71,100 @@ def run_commands(store: Any, run_id: str) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(vs).astype(float), np.concatenate(ws).astype(float)
 
 
+PERCEPTION_NAMES = {"mht": "MHT tracking", "gnn": "GNN tracking",
+                    "ground-truth": "ground-truth tracks"}
+
+
+def histogram_title(configs: Sequence[Any]) -> str:
+    """What the histograms show: world, crowd size and perception of the runs (each value
+    once; several are listed), e.g. ``lobby, 35 pedestrians, MHT tracking: commands per
+    velocity bin``."""
+    def values(key: str) -> list[Any]:
+        return list(dict.fromkeys(getattr(c, key) for c in configs))
+
+    worlds, peds, modes = values("world"), values("peds"), values("perception")
+    n = "/".join(str(p) for p in peds)
+    parts = [", ".join(str(w) for w in worlds) or "no runs",
+             f"{n} pedestrian{'' if peds == [1] else 's'}",
+             " / ".join(PERCEPTION_NAMES.get(m, m) for m in modes)]
+    return ", ".join(parts) + ": commands per velocity bin"
+
+
+def _edges(series: Mapping[str, Mapping[str, np.ndarray]], key: str) -> np.ndarray:
+    return max((s[f"{key}_edges"] for s in series.values()), key=len) if series \
+        else np.array([0.0, 1.0])
+
+
+def _ticks(ax: Any, edges: np.ndarray, show: bool = True) -> None:
+    nb = len(edges) - 1
+    ax.set_xticks(np.arange(nb))
+    ax.set_xticklabels([f"{edges[j]:g}-{edges[j + 1]:g}" for j in range(nb)] if show else [],
+                       rotation=30 if nb > 6 else 0, fontsize=8)
+
+
+AXES = (("v", "linear velocity v [m/s]"), ("w", "normalised turn rate |w| / w_max"))
+
+
 def save_histograms(series: Mapping[str, Mapping[str, np.ndarray]], out: Path,
-                    title: str = "") -> None:
-    """Draw :func:`command_histograms` results, one colour per label, into ``out``."""
+                    title: str = "", layout: str = "grouped") -> None:
+    """Draw :func:`command_histograms` results into ``out``: ``grouped``, one chart per
+    quantity with a bar per label in each bin; ``panels``, one row of panels per label (the
+    paper's Fig. 6 layout), the same axes in every row."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if layout == "panels":
+        _save_panels(plt, series, out, title)
+        return
+    if layout != "grouped":
+        raise ValueError(f"unknown histogram layout {layout!r}; choose grouped or panels")
     labels = list(series)
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     k = max(len(labels), 1)
     # distinct colours for up to 20 labels (the default cycle repeats after 10)
     palette = plt.get_cmap("tab10" if k <= 10 else "tab20")
-    for ax, key, xlabel in ((axes[0], "v", "linear velocity v [m/s]"),
-                            (axes[1], "w", "normalised turn rate |w| / w_max")):
-        edges = max((series[lab][f"{key}_edges"] for lab in labels), key=len) if labels \
-            else np.array([0.0, 1.0])
-        nb = len(edges) - 1
-        x = np.arange(nb)
+    for ax, (key, xlabel) in zip(axes, AXES, strict=True):
+        edges = _edges(series, key)
+        x = np.arange(len(edges) - 1)
         width = 0.8 / k
         for i, lab in enumerate(labels):
             pct = series[lab][f"{key}_percent"]
             ax.bar(x[:len(pct)] - 0.4 + width * (i + 0.5), pct, width, label=lab,
                    color=palette(i % palette.N))
-        ax.set_xticks(x)
-        ax.set_xticklabels([f"{edges[j]:g}-{edges[j + 1]:g}" for j in range(nb)],
-                           rotation=30 if nb > 6 else 0, fontsize=8)
+        _ticks(ax, edges)
         ax.set_xlabel(xlabel)
         ax.set_ylabel("commands [%]")
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def _save_panels(plt: Any, series: Mapping[str, Mapping[str, np.ndarray]], out: Path,
+                 title: str) -> None:
+    labels = list(series) or ["(no runs)"]
+    n = len(labels)
+    fig, axes = plt.subplots(n, 2, figsize=(10, 0.4 + 1.55 * n), sharex="col", sharey=True,
+                             squeeze=False)
+    palette = plt.get_cmap("tab10" if n <= 10 else "tab20")
+    for col, (key, xlabel) in enumerate(AXES):
+        edges = _edges(series, key)
+        for row, lab in enumerate(labels):
+            ax = axes[row][col]
+            if lab in series:
+                pct = series[lab][f"{key}_percent"]
+                ax.bar(np.arange(len(pct)), pct, 0.8, color=palette(row % palette.N))
+            _ticks(ax, edges, show=row == n - 1)
+            ax.grid(axis="y", alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(f"{lab}\n[%]", fontsize=8)
+            if row == n - 1:
+                ax.set_xlabel(xlabel)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
@@ -131,5 +194,5 @@ def histogram_series(store: Any, run_ids: Sequence[str]) -> dict[str, dict[str, 
     return out
 
 
-__all__ = ["command_histograms", "histogram_series", "run_commands", "save_histograms",
-           "turn_edges", "velocity_edges"]
+__all__ = ["command_histograms", "histogram_series", "histogram_title", "run_commands",
+           "save_histograms", "turn_edges", "velocity_edges"]

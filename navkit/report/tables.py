@@ -2,9 +2,10 @@
 
 Worlds and crowd sizes go down, planners across; each (world, crowd size) block has one line
 per metric (by default the paper's four: success rate, average time, average path length,
-average speed), each cell the value with its 95% interval. The best value of a line is bold
-(highest success rate and speed, lowest time and length). The input is the rows of
-:func:`navkit.eval.runner.summarize`; nothing here runs a simulation.
+average speed), after a line giving each column's trials and legs; each cell the value with
+its 95% interval. The best value of a line is bold (highest success rate and speed, lowest
+time and length). The input is the rows of :func:`navkit.eval.runner.summarize`; nothing here
+runs a simulation.
 """
 
 from __future__ import annotations
@@ -88,7 +89,11 @@ def _cells(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], ci: bool,
            bold: tuple[str, str]):
     columns, blocks, cell = _grid(rows)
     lines = []
+    sized = any("trials" in r and "legs" in r for r in rows)
     for world, peds in blocks:
+        if sized:  # the sample behind each column
+            lines.append((world, peds, "trials / legs",
+                          [_size(cell.get((world, peds, c))) for c in columns]))
         for m in metrics:
             label, unit, digits, better = METRICS.get(m, (m, "", 3, None))
             vals = [cell.get((world, peds, c), {}).get(m) for c in columns]
@@ -110,6 +115,10 @@ def _cells(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], ci: bool,
             name = f"{label} [{unit}]" if unit else label
             lines.append((world, peds, name, texts))
     return columns, lines
+
+
+def _size(r: Mapping[str, Any] | None) -> str:
+    return "" if r is None else f"{r.get('trials', '-')} / {r.get('legs', '-')}"
 
 
 def _ci_base(metric: str) -> str:
@@ -163,14 +172,16 @@ def csv_table(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str] = PAPER_
     """Long-form CSV: one line per (world, peds, planner, metric) with value and interval."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
+    sized = any("trials" in r and "legs" in r for r in rows)  # the sample behind a value
     w.writerow(["world", "peds", "planner", "perception", "run_id", "metric", "value",
-                "ci_low", "ci_high"])
+                "ci_low", "ci_high"] + (["trials", "legs"] if sized else []))
     for lab, r in zip(column_labels(rows), rows, strict=True):
         for m in metrics:
             base = _ci_base(m)
             w.writerow([r["world"], r["peds"], lab, r.get("perception", ""), r["run_id"], m,
                         _blank(r.get(m)), _blank(r.get(f"{base}_ci_low")),
-                        _blank(r.get(f"{base}_ci_high"))])
+                        _blank(r.get(f"{base}_ci_high"))]
+                       + ([r.get("trials", ""), r.get("legs", "")] if sized else []))
     return buf.getvalue()
 
 

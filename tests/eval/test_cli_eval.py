@@ -81,10 +81,17 @@ def test_runs_lists_the_store(filled):
 
 def test_report_formats(filled):
     store, rows = filled
-    md = runner.invoke(app, ["report", "--store", str(store)])
+    md = runner.invoke(app, ["report", "--store", str(store), "--format", "md"])
     assert md.exit_code == 0, md.output
     lines = md.stdout.splitlines()
     assert lines[0] == "| world | peds | metric | test-seek | pure-pursuit |"
+    assert lines[2].startswith("| ") and "| trials / legs | 1 / " in lines[2]
+    table = runner.invoke(app, ["report", "--store", str(store)])  # the default: aligned
+    assert table.exit_code == 0
+    head = table.stdout.splitlines()[0]
+    assert head.startswith("| world ") and head.split() == ["|", "world", "|", "peds", "|",
+                                                            "metric", "|", "test-seek", "|",
+                                                            "pure-pursuit", "|"]
     assert sum("success rate" in ln for ln in lines) == 2         # two crowd sizes down
     assert "average speed [m/s]" in md.stdout
     tex = runner.invoke(app, ["report", "--store", str(store), "--format", "latex",
@@ -96,7 +103,7 @@ def test_report_formats(filled):
     got = list(csv.DictReader(io.StringIO(one.stdout)))
     assert {g["planner"] for g in got} == {"test-seek"} and len(got) == 4
     bad = runner.invoke(app, ["report", "--store", str(store), "--format", "html"])
-    assert bad.exit_code == 2 and "choose one of md, latex, csv" in bad.output
+    assert bad.exit_code == 2 and "choose one of table, md, latex, csv, json" in bad.output
 
 
 def test_compare_is_paired(filled):
@@ -146,10 +153,11 @@ def test_render_a_leg(filled, tmp_path):
     (["--planner", "pure-pursiut"], "Did you mean 'pure-pursuit'?"),
     (["--planner", "test-raise", "-P", "aftr=1"], "unknown parameter 'aftr'"),
     (["--planner", "test-seek", "--world", "lobyy"], "Did you mean 'lobby'?"),
-    (["--planner", "test-seek", "--perception", "lidar"], "unknown perception 'lidar'"),
+    (["--planner", "test-seek", "--perception", "lidar"], "--perception lidar: choose one of"),
     (["--planner", "test-seek", "--peds", "5,x"], "expected comma-separated whole numbers"),
     (["--planner", "test-seek", "--format", "xml"], "--format xml: choose one of"),
-    (["--planner", "test-seek", "--on-collision", "bounce"], "on_collision"),
+    (["--planner", "test-seek", "--on-collision", "bounce"],
+     "--on-collision bounce: choose one of end, continue"),
     (["--planner", "test-seek", "-P", "other/x=1"], "'other' is not one of the planners"),
 ])
 def test_bad_input_is_a_clear_message(tmp_path, args, message):
@@ -171,7 +179,7 @@ def test_a_failing_planner_is_reported_per_leg(tmp_path):
     assert "every one of its 2 legs ended in error: planner raised RuntimeError" in res.stderr
     table = _eval(tmp_path / "s", planner=("test-raise",), fmt="table")
     assert table.exit_code == 3 and " errors " in table.stdout.splitlines()[0] + " "
-    report = runner.invoke(app, ["report", "--store", str(tmp_path / "s")])
+    report = runner.invoke(app, ["report", "--store", str(tmp_path / "s"), "--format", "md"])
     assert "| legs ended in error | 2 |" in report.stdout, report.stdout
 
 
@@ -224,7 +232,7 @@ def test_protocol_settings_and_fresh(tmp_path):
     assert proto.personal_m == 2.5 and proto.collision_kinds == ("static",)
     again = _eval(store, "--protocol", "personal_m=2.5", "--protocol", "collision_kinds=static",
                   "--fresh")
-    assert again.exit_code == 0 and "1 trials computed, 0 already stored" in again.stderr
+    assert again.exit_code == 0 and "1 trial computed, 0 already stored" in again.stderr
     bad = _eval(store, "--protocol", "persnal_m=1")
     assert bad.exit_code == 2 and "Did you mean 'personal_m'?" in bad.output
 
