@@ -1,7 +1,7 @@
 """Local planners: the Planner interface, the registry and the built-in planners.
 
 Importing this package registers the built-ins: ``pure-pursuit``, ``dwa``, ``vo``, ``rvo``,
-``orca``, ``mpc``, ``sfm`` and ``rpp``. See ``docs/planners.md``.
+``orca``, ``mpc``, ``sfm``, ``rpp``, ``mppi`` and ``teb``. See ``docs/planners.md``.
 """
 
 from navkit.planners.base import (
@@ -19,17 +19,20 @@ from navkit.planners.base import (
 )
 from navkit.planners.dwa import DWAPlanner
 from navkit.planners.mpc import MPCPlanner
+from navkit.planners.mppi import MPPIPlanner
 from navkit.planners.observation import LaserScan, Observation
 from navkit.planners.orca import ORCAPlanner
 from navkit.planners.pure_pursuit import PurePursuitPlanner
 from navkit.planners.rpp import RPPPlanner
 from navkit.planners.rvo import RVOPlanner
 from navkit.planners.sfm import SocialForcePlanner
+from navkit.planners.teb import TEBPlanner
 from navkit.planners.vo import VOPlanner
 
 __all__ = [
     "ENTRY_POINT_GROUP", "Command", "CommandDebug", "DWAPlanner", "LaserScan", "MPCPlanner",
-    "ORCAPlanner", "Observation", "Planner", "PlannerNotFoundError", "PlannerParams",
-    "PlannerParamsError", "PurePursuitPlanner", "RPPPlanner", "RVOPlanner", "SocialForcePlanner",
-    "VOPlanner", "available_planners", "get_planner", "parse_params", "validate_params",
+    "MPPIPlanner", "ORCAPlanner", "Observation", "Planner", "PlannerNotFoundError",
+    "PlannerParams", "PlannerParamsError", "PurePursuitPlanner", "RPPPlanner", "RVOPlanner",
+    "SocialForcePlanner", "TEBPlanner", "VOPlanner", "available_planners", "get_planner",
+    "parse_params", "validate_params",
 ]

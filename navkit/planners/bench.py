@@ -27,6 +27,7 @@ from navkit.testing import static_grid, synthetic_observation
 #: Planners timed by default: every built-in, and MPC with both solvers.
 DEFAULT_PLANNERS: tuple[str | tuple[str, Mapping[str, Any]], ...] = (
     "pure-pursuit", "dwa", "vo", "rvo", "orca", "sfm", "mpc", ("mpc", {"solver": "osqp"}), "rpp",
+    "mppi", "teb",
 )
 
 class SyntheticLobby:

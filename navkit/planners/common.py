@@ -303,3 +303,15 @@ def in_velocity_obstacle(px: float, py: float, vx: float, vy: float, r: float,
     :func:`time_to_collision`).
     """
     return time_to_collision(px, py, vx, vy, r) < horizon
+
+
+def reachable_tracks(positions: np.ndarray, velocities: np.ndarray, radii: np.ndarray,
+                     speed: float, times: np.ndarray, margin: float) -> np.ndarray:
+    """Which discs (centres (N, 2) [m] moving at (N, 2) [m/s], radii (N,) [m]) a robot starting
+    at the origin, never faster than ``speed`` [m/s], can come within ``margin`` [m] of at one
+    of the ``times`` (K,) [s]: a boolean mask (N,). Discs out of reach cannot affect a plan."""
+    if positions.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    pred = positions[:, None, :] + times[None, :, None] * velocities[:, None, :]
+    gap = np.hypot(pred[..., 0], pred[..., 1]) - radii[:, None]
+    return (gap <= speed * times[None, :] + margin).any(axis=1)

@@ -12,12 +12,14 @@ from navkit.planners import (
     Command,
     DWAPlanner,
     MPCPlanner,
+    MPPIPlanner,
     ORCAPlanner,
     Planner,
     PurePursuitPlanner,
     RPPPlanner,
     RVOPlanner,
     SocialForcePlanner,
+    TEBPlanner,
     VOPlanner,
 )
 from navkit.robot import TURTLEBOT2
@@ -33,11 +35,18 @@ BUILT_INS = [
     (MPCPlanner, None),
     (MPCPlanner, {"solver": "osqp"}),
     (RPPPlanner, None),
+    (MPPIPlanner, None),
+    (TEBPlanner, {"precompile": False}),
 ]
 
 
-@pytest.mark.parametrize(("cls", "params"), BUILT_INS,
-                         ids=[f"{c.name}-{(p or {}).get('solver', '')}" for c, p in BUILT_INS])
+#: built-ins whose check takes more than a few seconds (TEB builds its NLPs)
+SLOW_CHECKS = {"teb"}
+
+
+@pytest.mark.parametrize(("cls", "params"), [
+    pytest.param(c, p, marks=[pytest.mark.slow] if c.name in SLOW_CHECKS else [])
+    for c, p in BUILT_INS], ids=[f"{c.name}-{(p or {}).get('solver', '')}" for c, p in BUILT_INS])
 def test_builtin_passes_check_planner(cls: type[Planner], params: dict | None) -> None:
     check_planner(cls, params)
 

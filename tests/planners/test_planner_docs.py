@@ -11,7 +11,7 @@ import pytest
 from navkit.planners import available_planners
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
-BUILT_IN_NAMES = ["pure-pursuit", "dwa", "vo", "rvo", "orca", "mpc", "sfm", "rpp"]
+BUILT_IN_NAMES = ["pure-pursuit", "dwa", "vo", "rvo", "orca", "mpc", "sfm", "rpp", "mppi", "teb"]
 
 
 def test_my_planner_example_runs(capsys) -> None:

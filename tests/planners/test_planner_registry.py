@@ -22,7 +22,7 @@ from navkit.planners import (
     parse_params,
 )
 
-BUILT_IN_NAMES = {"pure-pursuit", "dwa", "vo", "rvo", "orca", "mpc", "sfm", "rpp"}
+BUILT_IN_NAMES = {"pure-pursuit", "dwa", "vo", "rvo", "orca", "mpc", "sfm", "rpp", "mppi", "teb"}
 
 
 class ModulePlanner(Planner):
