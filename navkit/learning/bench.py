@@ -79,7 +79,7 @@ def bench_inference(network: str, threads: int, repeats: int = 50,
     try:
         model = fuse_batchnorm(copy.deepcopy(ActorCritic(network).eval()))
         flops = _flops(model)
-        run = for_inference(model, precision)
+        run = for_inference(model, precision, force=True)  # measured even where emulated
         x = torch.zeros(1, 19202)
         with torch.no_grad():
             s = _time(lambda: run(x), repeats)
@@ -87,7 +87,10 @@ def bench_inference(network: str, threads: int, repeats: int = 50,
     finally:
         torch.set_num_threads(old)
     target = 3.0 if network == "compact" else 25.0
-    return {"what": f"{network} inference ({precision})", "threads": threads, "batch": 1,
+    from navkit.learning.networks import cpu_capability
+
+    return {"what": f"{network} inference ({precision})", "cpu": cpu_capability(),
+            "threads": threads, "batch": 1,
             "params": count_parameters(ActorCritic(network)),
             "mflop": round(flops / 1e6, 1), "ms": round(s * 1e3, 3),
             "target_ms": target, "meets_target": bool(s * 1e3 <= target),

@@ -247,7 +247,38 @@ def fuse_batchnorm(module: nn.Module) -> nn.Module:
     return module
 
 
-def for_inference(model: nn.Module, precision: str = "float32"
+def cpu_capability() -> str:
+    """The CPU's vector capability as torch sees it, with its bfloat16 support, e.g.
+    ``AVX2, no native bfloat16`` or ``AVX512, AVX512-BF16, AMX``."""
+    cap = str(torch.backends.cpu.get_cpu_capability())
+    native = [name for name, ok in (("AVX512-BF16", _cpu_flag("_is_avx512_bf16_supported")),
+                                    ("AMX", _cpu_flag("_is_amx_tile_supported"))) if ok]
+    return ", ".join([cap, *native]) if native else f"{cap}, no native bfloat16"
+
+
+def _cpu_flag(name: str) -> bool:
+    fn = getattr(torch.cpu, name, None)
+    return bool(fn()) if fn is not None else False
+
+
+def cpu_runs_bfloat16() -> bool:
+    """Whether the CPU runs bfloat16 natively (AVX512-BF16 or AMX); without it bfloat16 is
+    emulated and slower than float32 (about 2x on an AVX2 CPU)."""
+    return _cpu_flag("_is_avx512_bf16_supported") or _cpu_flag("_is_amx_tile_supported")
+
+
+_WARNED: list[bool] = []
+
+
+def _warn_bfloat16_fallback() -> None:
+    if not _WARNED:
+        _WARNED.append(True)
+        warnings.warn("precision=bfloat16 needs native bfloat16 (AVX512-BF16 or AMX); this "
+                      f"CPU has {torch.backends.cpu.get_cpu_capability()}: using float32",
+                      RuntimeWarning, stacklevel=3)
+
+
+def for_inference(model: nn.Module, precision: str = "float32", force: bool = False
                   ) -> Callable[[torch.Tensor], torch.Tensor]:
     """A batch-1 inference function of ``model`` (eval mode; float32 input (1, 19202), float32
     output), in ``precision``:
@@ -261,6 +292,8 @@ def for_inference(model: nn.Module, precision: str = "float32"
       about 1e-2. TorchScript is deprecated in torch 2.x in favour of ``torch.compile``, which
       reaches about 10 ms here but compiles for about 30 s per process: too slow for a
       planner's reset, so TorchScript's deprecation warnings are silenced here.
+      Only where the CPU runs bfloat16 natively (:func:`cpu_runs_bfloat16`); elsewhere the
+      module itself (float32) after one warning, unless ``force`` (the benchmark).
     """
     if precision == "float32":
         return model
@@ -268,6 +301,9 @@ def for_inference(model: nn.Module, precision: str = "float32"
         raise ValueError(f"unknown precision {precision!r}; known: bfloat16, float32")
     if model.training:
         raise ValueError("for_inference needs a module in eval mode")
+    if not force and not cpu_runs_bfloat16():
+        _warn_bfloat16_fallback()
+        return model
     model = model.to(torch.bfloat16).to(memory_format=torch.channels_last)
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)

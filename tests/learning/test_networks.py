@@ -109,7 +109,7 @@ def test_for_inference_in_bfloat16_is_close_to_float32():
     with torch.no_grad():
         full = model(x)
         assert for_inference(model, "float32") is model
-        half = for_inference(copy.deepcopy(model), "bfloat16")(x)
+        half = for_inference(copy.deepcopy(model), "bfloat16", force=True)(x)
     assert half.dtype == torch.float32 and half.shape == full.shape
     assert full.abs().min() > 0.01  # outputs of this seed are not ~0, so the bound means something
     assert torch.allclose(half, full, atol=2e-3)
