@@ -16,7 +16,7 @@ from navkit.planners.mppi import (
     shift_sequence,
     softmax_weights,
 )
-from navkit.robot import TURTLEBOT2, Unicycle
+from navkit.robot import TURTLEBOT2
 from navkit.testing import synthetic_observation
 
 H = 0.1
@@ -104,22 +104,7 @@ def test_boxed_in_falls_back_to_braking() -> None:
     assert cmd.v == pytest.approx(0.3 - TURTLEBOT2.acc_v * 0.1) and cmd.w == 0.0
 
 
-def test_episode_passes_a_crossing_pedestrian_and_reaches_the_goal() -> None:
-    planner = MPPIPlanner(batch_size=300)
-    goal = (4.0, 0.0)
-    planner.reset(TURTLEBOT2, np.array(goal), seed=0)
-    robot = Unicycle(TURTLEBOT2, (0.0, 0.0, 0.0))
-    peds = np.array([[2.0, -2.0, 0.0, 0.6]])
-    closest = math.inf
-    for k in range(150):
-        obs = synthetic_observation(robot.pose, goal, pedestrians=peds, twist=robot.twist,
-                                    dt=0.1, step=k)
-        cmd = planner.act(obs)
-        assert cmd.debug.fallback is None
-        robot.apply(cmd.v, cmd.w, 0.1)
-        peds[:, :2] += 0.1 * peds[:, 2:]
-        closest = min(closest, math.hypot(*(robot.pose[:2] - peds[0, :2])))
-        if math.hypot(robot.pose[0] - goal[0], robot.pose[1] - goal[1]) < 0.3:
-            break
-    assert math.hypot(robot.pose[0] - goal[0], robot.pose[1] - goal[1]) < 0.3
+def test_episode_passes_a_crossing_pedestrian_and_reaches_the_goal(run_crossing) -> None:
+    to_goal, closest = run_crossing(MPPIPlanner(batch_size=300))
+    assert to_goal < 0.3
     assert closest > TURTLEBOT2.radius + 0.35

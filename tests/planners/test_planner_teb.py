@@ -10,7 +10,7 @@ import pytest
 
 from navkit.planners import TEBPlanner
 from navkit.planners.teb import _teb_nlp, band_in_frame, initial_band
-from navkit.robot import TURTLEBOT2, Unicycle
+from navkit.robot import TURTLEBOT2
 from navkit.testing import synthetic_observation
 
 PARAMS = TEBPlanner.Params(precompile=False)
@@ -96,22 +96,7 @@ def test_failure_falls_back_to_braking(monkeypatch: pytest.MonkeyPatch) -> None:
     assert planner.band_ is None
 
 
-def test_episode_passes_a_crossing_pedestrian_and_reaches_the_goal() -> None:
-    planner = TEBPlanner(precompile=False)
-    goal = (4.0, 0.0)
-    planner.reset(TURTLEBOT2, np.array(goal), seed=0)
-    robot = Unicycle(TURTLEBOT2, (0.0, 0.0, 0.0))
-    peds = np.array([[2.0, -2.0, 0.0, 0.6]])
-    closest = math.inf
-    for k in range(150):
-        obs = synthetic_observation(robot.pose, goal, pedestrians=peds, twist=robot.twist,
-                                    dt=0.1, step=k)
-        cmd = planner.act(obs)
-        assert cmd.debug.fallback is None
-        robot.apply(cmd.v, cmd.w, 0.1)
-        peds[:, :2] += 0.1 * peds[:, 2:]
-        closest = min(closest, math.hypot(*(robot.pose[:2] - peds[0, :2])))
-        if math.hypot(robot.pose[0] - goal[0], robot.pose[1] - goal[1]) < 0.3:
-            break
-    assert math.hypot(robot.pose[0] - goal[0], robot.pose[1] - goal[1]) < 0.3
+def test_episode_passes_a_crossing_pedestrian_and_reaches_the_goal(run_crossing) -> None:
+    to_goal, closest = run_crossing(TEBPlanner(precompile=False))
+    assert to_goal < 0.3
     assert closest > TURTLEBOT2.radius + 0.35
