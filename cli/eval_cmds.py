@@ -5,7 +5,6 @@
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -27,6 +26,7 @@ from navkit.cli.common import (
     print_text,
     world_name,
 )
+from navkit.eval.limits import DEFAULT_DECISION_S, DEFAULT_LEG_S
 
 T = TypeVar("T")
 
@@ -157,19 +157,12 @@ def _parse_peds(peds: str | None) -> list[int | None]:
 
 @contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
-    """Turn SIGTERM into KeyboardInterrupt, so that ``kill`` stops as cleanly as Ctrl-C."""
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
+    """SIGINT and SIGTERM stop the run as KeyboardInterrupt wherever they land, inside
+    compiled code too (see :mod:`navkit.eval.interrupts`)."""
+    from navkit.eval.interrupts import signals
 
-    try:
-        old = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
+    with signals():
         yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
 
 
 def _fmt_rate(r: dict[str, Any], name: str) -> str:
@@ -249,7 +242,8 @@ def _protocol_assignments(items: list[str]) -> dict[str, Any]:
 
 
 def _run_configs(prepared: list[Any], trials: int, store: Any, workers: int,
-                 scheduler: str | None, progress: bool, label: str | None) -> Any:
+                 scheduler: str | None, progress: bool, label: str | None,
+                 limits: Any = None) -> Any:
     """Evaluate with a progress bar on stderr; Ctrl-C / SIGTERM keep what is stored."""
     from navkit.eval.executors import make_executor
     from navkit.eval.runner import evaluate
@@ -283,7 +277,7 @@ def _run_configs(prepared: list[Any], trials: int, store: Any, workers: int,
     try:
         with _sigterm_as_interrupt():
             report = _guard(lambda: evaluate(store, prepared, trials, executor, on_progress,
-                                             label, on_start))
+                                             label, on_start, limits))
     except KeyboardInterrupt:
         finish_bar()
         _note(f"interrupted: {state['done']} of the {state['total']} legs to compute are stored "
@@ -356,6 +350,12 @@ def eval_cmd(
     fresh: bool = typer.Option(False, "--fresh",
                                help="discard stored results of these configurations first"),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="progress bar"),
+    decision_timeout: float = typer.Option(
+        DEFAULT_DECISION_S, "--decision-timeout",
+        help="wall-clock limit of one planner decision [s]; past it the leg ends as error "
+             "'timeout' (0: none)"),
+    leg_timeout: float = typer.Option(DEFAULT_LEG_S, "--leg-timeout",
+                                      help="wall-clock limit of one leg [s] (0: none)"),
 ) -> None:
     """Evaluate planners with the DRL-VO protocol; store the runs and print the results."""
     from navkit.eval import barn_suite
@@ -394,7 +394,8 @@ def eval_cmd(
         if fresh:
             for prep in prepared:
                 st.delete_run(prep.config.run_id)
-        report = _run_configs(prepared, trials, st, workers, scheduler, progress, label)
+        report = _run_configs(prepared, trials, st, workers, scheduler, progress, label,
+                              _wall_limits(decision_timeout, leg_timeout))
         if suite:
             rows = _guard(lambda: barn_suite.barn_rows(st, report.run_ids))
         else:
@@ -408,6 +409,15 @@ def eval_cmd(
     else:
         _print_results(rows, fmt)
         _check_errors(rows)
+
+
+def _wall_limits(decision_s: float, leg_s: float) -> Any:
+    from navkit.eval.limits import WallLimits
+
+    for name, v in (("--decision-timeout", decision_s), ("--leg-timeout", leg_s)):
+        if not (v >= 0 and v < float("inf")):
+            fail([f"{name} {v}: give a number of seconds >= 0 (0: no limit)"])
+    return WallLimits(decision_s or None, leg_s or None)
 
 
 #: exit status of ``navkit eval`` when every leg of a configuration ended in error

@@ -58,10 +58,14 @@ class SerialExecutor:
     name = "serial"
 
     def run(self, tasks: Sequence[TrialTask], handle: Handler) -> None:
-        for task in tasks:
-            handle(Event("start", task.key))
-            res = run_trial(task, on_leg=lambda leg, k=task.key: handle(Event("leg", k, leg)))
-            handle(Event("trial", task.key, result=res))
+        from navkit.eval.limits import in_process
+
+        with in_process():  # a planner calling os._exit costs its trial, not this process
+            for task in tasks:
+                handle(Event("start", task.key))
+                res = run_trial(task, on_leg=lambda leg, k=task.key: handle(Event("leg", k,
+                                                                                  leg)))
+                handle(Event("trial", task.key, result=res))
 
 
 # --------------------------------------------------------------------------- processes

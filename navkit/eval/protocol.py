@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from navkit.eval import interrupts, limits
 from navkit.eval.config import EvalConfig
 from navkit.eval.metrics import STEP_COLUMNS, clearance_and_ttc, leg_metrics
 from navkit.scenario import Scenario
@@ -100,6 +101,7 @@ class TrialTask:
     scenario_json: str
     trial: int
     planner_source: str | None = None  # module:Class, for workers that lack the name
+    limits: limits.WallLimits | None = None  # wall-clock limits (None: the defaults)
 
     @property
     def key(self) -> tuple[str, int]:
@@ -487,7 +489,7 @@ class _Trial:
         cmd = None
         k = 0
         try:
-            planner.reset(self.spec, goal.copy(), seed=leg_seed(self.seq, leg))
+            limits.reset(planner, self.spec, goal.copy(), seed=leg_seed(self.seq, leg))
         except Exception as exc:  # noqa: BLE001 - a planner's failure is the leg's outcome
             outcome, error = "error", f"planner reset failed: {_error_text(exc)}"
         while outcome is None:
@@ -518,7 +520,7 @@ class _Trial:
                     path=path, subgoal=subgoal, goal=goal, grid=self.robot_grid)
                 tic = time.perf_counter()
                 try:
-                    cmd = planner.act(obs)
+                    cmd = limits.act(planner, obs)
                 except Exception as exc:  # noqa: BLE001
                     outcome, error = "error", f"planner raised {_error_text(exc)}"
                     break
@@ -637,6 +639,7 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
     """
     tic = time.perf_counter()
     cfg = task.config
+    limits.begin_trial(task.limits)
     legs: list[LegResult] = []
     planner = None
     try:
@@ -662,7 +665,8 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
             restarted = res.outcome != "success"
             if restarted and leg < last and construct_error is None:
                 trial.restart(leg)
-    except Exception as exc:  # noqa: BLE001 - reported, the run goes on
+    except (Exception, limits.PlannerExited) as exc:  # noqa: BLE001 - reported, the run goes on
+        interrupts.reraise(exc)  # an interrupt that came back as another error
         err = f"trial failed: {_error_text(exc)}"
         rest = aborted_legs(task, {r.leg for r in legs}, err)
         for r in rest:

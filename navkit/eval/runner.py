@@ -133,8 +133,11 @@ class EvalReport:
 
 def evaluate(store: Store, prepared: Sequence[Prepared], trials: int, executor: Any,
              progress: Callable[[int], None] | None = None, label: str | None = None,
-             on_start: Callable[[int], None] | None = None) -> EvalReport:
+             on_start: Callable[[int], None] | None = None, limits: Any = None) -> EvalReport:
     """Run every missing trial of each configuration and store it (see the module docstring).
+
+    ``limits``: the :class:`~navkit.eval.limits.WallLimits` of the planner calls (None: the
+    defaults).
 
     ``progress(n)`` is called with the number of legs just finished; ``on_start(total)`` once
     with the number of legs to compute. KeyboardInterrupt propagates after every finished
@@ -157,7 +160,7 @@ def evaluate(store: Store, prepared: Sequence[Prepared], trials: int, executor: 
                 report.trials_skipped += 1
             else:
                 tasks.append(TrialTask(prep.config, prep.scenario_json, t,
-                                       prep.planner_source))
+                                       prep.planner_source, limits))
     # trial-major order: every configuration gets its first trial before any gets a second,
     # so an interrupted sweep still covers every configuration
     order = {rid: i for i, rid in enumerate(report.run_ids)}

@@ -166,7 +166,11 @@ class RunInfo:
 class Store:
     """An open results store (see the module docstring). Use as a context manager."""
 
-    def __init__(self, path: str | os.PathLike[str] | None = None, *, create: bool = True):
+    def __init__(self, path: str | os.PathLike[str] | None = None, *, create: bool = True,
+                 read_only: bool | None = None):
+        """``read_only``: open the database read-only (reports, listings); None: when the
+        store exists, ``create`` is off and the file or its folder cannot be written (a
+        read-only file system, another user's results)."""
         self.path = resolve_store_path(path)
         if not self.path.exists():
             if not create:
@@ -179,8 +183,20 @@ class Store:
                                  f"{exc.strerror or exc}") from None
         if self.path.is_dir():
             raise StoreError(f"{self.path} is a directory, not a store file")
+        if read_only is None:
+            read_only = not create and not (os.access(self.path, os.W_OK)
+                                            and os.access(self.path.parent, os.W_OK))
+        self.read_only = bool(read_only)
         try:
-            self.conn = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
+            if self.read_only:
+                # immutable: without a writable folder SQLite cannot make the WAL index file
+                flags = "mode=ro" + ("" if os.access(self.path.parent, os.W_OK)
+                                     else "&immutable=1")
+                self.conn = sqlite3.connect(f"{self.path.resolve().as_uri()}?{flags}",
+                                            uri=True, timeout=60.0, isolation_level=None)
+            else:
+                self.conn = sqlite3.connect(str(self.path), timeout=60.0,
+                                            isolation_level=None)
         except sqlite3.Error as exc:
             raise StoreError(f"cannot open the store {self.path}: {exc}") from None
         try:
@@ -196,12 +212,7 @@ class Store:
         c = self.conn
         c.execute("PRAGMA busy_timeout = 60000")
         c.execute("PRAGMA foreign_keys = ON")
-        mode = c.execute("PRAGMA journal_mode").fetchone()[0]
-        if mode != "wal":
-            try:
-                c.execute("PRAGMA journal_mode = WAL")
-            except sqlite3.OperationalError:
-                pass  # another process holds it; WAL is an optimisation only
+        # nothing is written (no WAL switch either) before the file is known to be a store
         tables = {r[0] for r in c.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if "meta" in tables:
             row = c.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
@@ -217,9 +228,13 @@ class Store:
             missing = {"runs", "trials", "legs", "steps"} - tables
             if missing:
                 raise sqlite3.DatabaseError(f"missing tables {sorted(missing)}")
+            self._wal()
             return
         if tables:
             raise sqlite3.DatabaseError(f"unexpected tables {sorted(tables)}")
+        if self.read_only:
+            raise StoreError(f"{self.path} is an empty database that cannot be written; run "
+                             "`navkit eval` with a writable --store first")
         with self.transaction():
             for stmt in _SCHEMA.strip().split(";"):
                 if stmt.strip():
@@ -228,6 +243,18 @@ class Store:
                       (str(SCHEMA_VERSION),))
             c.execute("INSERT OR REPLACE INTO meta VALUES ('created_by', ?)",
                       (navkit_version(),))
+        self._wal()
+
+    def _wal(self) -> None:
+        """WAL mode (several processes read and write at once), for a writable store."""
+        if self.read_only:
+            return
+        c = self.conn
+        if c.execute("PRAGMA journal_mode").fetchone()[0] != "wal":
+            try:
+                c.execute("PRAGMA journal_mode = WAL")
+            except sqlite3.OperationalError:
+                pass  # another process holds it; WAL is an optimisation only
 
     def close(self) -> None:
         self.conn.close()
