@@ -59,11 +59,58 @@ def draw_scenario(ax: Axes, scenario: Scenario, static_map: StaticMap) -> None:
     goals = np.asarray(scenario.goals)
     ax.plot(goals[:, 0], goals[:, 1], "-", color="tab:blue", lw=0.6, alpha=0.5)
     ax.scatter(goals[:, 0], goals[:, 1], s=40, color="tab:blue", zorder=3, label="goals")
-    for k, (gx, gy) in enumerate(goals):
-        ax.annotate(str(k), (gx, gy), textcoords="offset points", xytext=(3, 3), fontsize=7)
+    place_goal_labels(ax, goals)
     sx, sy, _ = scenario.robot.start
     ax.scatter([sx], [sy], marker="*", s=120, color="tab:red", zorder=4, label="robot start")
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    # outside the map, so that it covers no route
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=7)
+
+
+#: label offsets [points] tried around a goal, in order of preference
+_OFFSETS = [(4, 4), (4, -11), (-4, 4), (-4, -11), (0, 8), (0, -15), (8, -3), (-8, -3),
+            (10, 10), (-10, 10), (10, -17), (-10, -17)]
+
+
+def place_goal_labels(ax: Axes, goals: np.ndarray, fontsize: float = 7.0) -> list:
+    """Number the goals without overlapping labels: goals at the same place share one label
+    (``6, 18``); each label takes the first offset around its goal whose box overlaps no
+    label placed before and no other goal marker (else the one that overlaps least)."""
+    groups: dict[tuple[float, float], list[int]] = {}
+    for k, (gx, gy) in enumerate(goals):
+        groups.setdefault((round(float(gx) / 0.05), round(float(gy) / 0.05)), []).append(k)
+    fig = ax.figure
+    to_pt = 72.0 / fig.dpi
+    marks = ax.transData.transform(goals) * to_pt  # goal markers in points
+    char_w, h = 0.6 * fontsize, fontsize
+    placed: list[tuple[float, float, float, float]] = []
+    texts = []
+
+    def overlap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]
+                ) -> float:
+        w = min(a[2], b[2]) - max(a[0], b[0])
+        hh = min(a[3], b[3]) - max(a[1], b[1])
+        return max(w, 0.0) * max(hh, 0.0)
+
+    for ks in groups.values():
+        text = ", ".join(str(k) for k in ks)
+        px, py = marks[ks[0]]
+        width = char_w * len(text)
+        best, best_cost = _OFFSETS[0], float("inf")
+        for dx, dy in _OFFSETS:
+            x0 = px + dx if dx >= 0 else px + dx - width
+            box = (x0, py + dy, x0 + width, py + dy + h)
+            cost = sum(overlap(box, b) for b in placed)
+            cost += sum(overlap(box, (mx - 3.5, my - 3.5, mx + 3.5, my + 3.5))
+                        for j, (mx, my) in enumerate(marks) if j not in ks)
+            if cost < best_cost:
+                best, best_cost, best_box = (dx, dy), cost, box
+            if cost == 0:
+                break
+        placed.append(best_box)
+        texts.append(ax.annotate(text, tuple(goals[ks[0]]), textcoords="offset points",
+                                 xytext=best, fontsize=fontsize,
+                                 ha="left" if best[0] >= 0 else "right"))
+    return texts
 
 
 def save_scenario_figure(scenario: Scenario, static_map: StaticMap, out: Path) -> None:
@@ -72,10 +119,11 @@ def save_scenario_figure(scenario: Scenario, static_map: StaticMap, out: Path) -
     x0, y0, x1, y1 = static_map.bounds
     aspect = (y1 - y0) / max(x1 - x0, 1e-6)
     fig, ax = plt.subplots(figsize=(9, max(3.0, min(12.0, 9 * aspect + 1))))
-    draw_scenario(ax, scenario, static_map)
     ax.set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    draw_map(ax, static_map)
+    fig.tight_layout(rect=(0.0, 0.0, 0.8, 1.0))  # room for the legend; labels placed after
+    draw_scenario(ax, scenario, static_map)
+    fig.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 

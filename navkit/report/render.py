@@ -115,6 +115,23 @@ def record_leg(config: Any, scenario_json: str, trial: int, leg: int,
     return frames, outcome
 
 
+def _cropped_axes(plt: Any, view: tuple[float, float, float, float],
+                  width_in: float = 6.0) -> tuple[Any, Any]:
+    """A figure whose axes have the shape of ``view`` (x0, y0, x1, y1) [m] at equal scale,
+    with margins for the labels, a two-line title and a legend on the right [inches]."""
+    w, h = view[2] - view[0], view[3] - view[1]
+    ax_w = width_in
+    ax_h = ax_w * h / max(w, 1e-6)
+    if ax_h > 8.0 or ax_h < 2.5:
+        ax_h = min(max(ax_h, 2.5), 8.0)
+        ax_w = ax_h * w / max(h, 1e-6)
+    left, right, bottom, top = 0.6, 1.6, 0.5, 0.55
+    fw, fh = left + ax_w + right, bottom + ax_h + top
+    fig = plt.figure(figsize=(fw, fh))
+    ax = fig.add_axes((left / fw, bottom / fh, ax_w / fw, ax_h / fh))
+    return fig, ax
+
+
 def save_leg_animation(static_map: Any, frames: list[Frame], robot_radius: float,
                        ped_radius: float, out: Path, fps: int = 10, title: str = "") -> None:
     """Write the frames as a GIF (Pillow) or MP4 (needs ffmpeg on PATH)."""
@@ -134,14 +151,20 @@ def save_leg_animation(static_map: Any, frames: list[Frame], robot_radius: float
     if not frames:
         raise ValueError("no frames to animate")
     x0, y0, x1, y1 = static_map.bounds
-    aspect = (y1 - y0) / max(x1 - x0, 1e-6)
-    fig, ax = plt.subplots(figsize=(8, max(3.0, min(10.0, 8 * aspect + 0.8))))
+    goal = frames[0].goal
+    margin = 4.0
+    xs = np.concatenate([[f.robot[0] for f in frames], [goal[0]]])
+    ys = np.concatenate([[f.robot[1] for f in frames], [goal[1]]])
+    # the part of the world the leg covers, and a figure of its shape (no white margins),
+    # with room on the right for the legend
+    view = (max(x0 - 0.5, xs.min() - margin), max(y0 - 0.5, ys.min() - margin),
+            min(x1 + 0.5, xs.max() + margin), min(y1 + 0.5, ys.max() + margin))
+    fig, ax = _cropped_axes(plt, view)
     draw_map(ax, static_map)
     (path_line,) = ax.plot([], [], ":", color="tab:blue", lw=1.2, label="global path")
     (pred_line,) = ax.plot([], [], "-", color="tab:cyan", lw=1.5, label="planner prediction")
     scan_pts = ax.scatter([], [], s=1, color="tab:red", alpha=0.5, label="lidar")
     (sub_pt,) = ax.plot([], [], "D", color="tab:blue", ms=5, label="sub-goal")
-    goal = frames[0].goal
     ax.plot([goal[0]], [goal[1]], "*", color="gold", mec="k", ms=14, zorder=5, label="goal")
     robot = Circle((0, 0), robot_radius, color="tab:blue", zorder=4)
     ax.add_patch(robot)
@@ -150,13 +173,10 @@ def save_leg_animation(static_map: Any, frames: list[Frame], robot_radius: float
     ax.add_collection(peds)
     (trk_pts,) = ax.plot([], [], "s", mfc="none", mec="tab:green", ms=7, mew=1.2,
                          label="tracks")
-    ax.legend(loc="upper right", fontsize=6, framealpha=0.8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=7)
     label = ax.set_title(title, fontsize=8)
-    margin = 4.0
-    xs = np.concatenate([[f.robot[0] for f in frames], [goal[0]]])
-    ys = np.concatenate([[f.robot[1] for f in frames], [goal[1]]])
-    ax.set_xlim(max(x0 - 0.5, xs.min() - margin), min(x1 + 0.5, xs.max() + margin))
-    ax.set_ylim(max(y0 - 0.5, ys.min() - margin), min(y1 + 0.5, ys.max() + margin))
+    ax.set_xlim(view[0], view[2])
+    ax.set_ylim(view[1], view[3])
 
     arrows: list[Any] = []
 
