@@ -452,7 +452,7 @@ def load_scenario(path: str | Path) -> Scenario:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
+        problem = (getattr(exc, "problem", None) or str(exc) or "?").splitlines()[0]
         raise ScenarioError(str(p), [f"{where}invalid YAML: {problem}"]) from None
     except (ValueError, TypeError, OverflowError, RecursionError) as exc:
         # a scalar that the safe constructor cannot build (a timestamp like 2020-13-45 ...)

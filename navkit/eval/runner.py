@@ -107,8 +107,8 @@ def prepare(planner: str, world: str, peds: int | None = None, perception: str =
         raise EvalError(f"--seed {seed}: seeds must lie in 0..2^63-1 (they are stored as "
                         "64-bit integers)")
     goals = len(scenario.goals) if goals is None else int(goals)
-    if goals < 1:
-        raise EvalError("--goals must be >= 1")
+    if not 1 <= goals <= 10_000:
+        raise EvalError(f"--goals {goals}: legs per trial must lie in 1..10000")
     js = scenario.model_dump_json()
     cfg = EvalConfig(planner=planner, planner_params=p.model_dump(mode="json"),
                      planner_data=dict(data), world=world, world_digest=scenario_digest(js),
