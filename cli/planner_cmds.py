@@ -43,7 +43,8 @@ def planners(fmt: str = typer.Option("table", "--format", help="table | json | c
 
 def bench_planners(
     planner: list[str] = typer.Option(
-        ["pure-pursuit", "dwa", "vo", "rvo", "orca", "sfm", "mpc", "mpc:solver=osqp"],
+        ["pure-pursuit", "dwa", "vo", "rvo", "orca", "sfm", "mpc", "mpc:solver=osqp", "rpp",
+         "mppi", "teb"],
         "--planner", "-p", help="planner names; NAME:key=value,... sets parameters"),
     steps: int = typer.Option(100, "--steps", min=5, help="decisions per repeat"),
     repeats: int = typer.Option(3, "--repeats", min=1),

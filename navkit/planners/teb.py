@@ -213,7 +213,7 @@ class TEBPlanner(Planner, name="teb",
                                                 "[1/m^2]")
         weight_goal: float = Field(20.0, ge=0, description="weight of the band's end point's "
                                    "distance to the sub-goal (TEB: a fixed end pose) [1/m^2]")
-        max_iterations: int = Field(30, ge=1, description="IPOPT iteration limit (TEB: 5 inner "
+        max_iterations: int = Field(15, ge=1, description="IPOPT iteration limit (TEB: 5 inner "
                                     "x 4 outer iterations) [-]")
         precompile: bool = Field(True, description="build the NLP of every slot count at the "
                                  "first reset (about 0.1 s each) instead of on first use [-]")
@@ -228,7 +228,6 @@ class TEBPlanner(Planner, name="teb",
         self.band_: np.ndarray | None = None  # (N - 1, 4) in the frame of pose_
         self.pose_: np.ndarray | None = None
         self.dual_: np.ndarray | None = None
-        self.nlp_: _TebNLP | None = None
 
     def act(self, obs: Observation) -> Command:
         p = self.params
@@ -243,7 +242,9 @@ class TEBPlanner(Planner, name="teb",
         horizon = float(band[:, 3].sum())
         ped, stat = self._obstacles(obs, robot, max(horizon, 1e-3) + 0.5)
         nlp = _teb_nlp(p, robot, ped.shape[1], stat.shape[1])
-        dual = self.dual_ if nlp is self.nlp_ and self.dual_ is not None else np.zeros(nlp.n_dual)
+        # obstacles are costs only: every slot count's NLP has the same constraints, so the
+        # duals carry over when the count changes
+        dual = self.dual_ if self.dual_ is not None else np.zeros(nlp.n_dual)
         start = time.perf_counter()
         x, dts, lam = nlp.solver(goal, twist, ped, stat, band[:, :3].T, band[:, 3], dual)
         stats = nlp.solver.stats()
@@ -266,7 +267,6 @@ class TEBPlanner(Planner, name="teb",
         self.band_ = np.column_stack([x, dts])
         self.pose_ = np.array(obs.pose, dtype=float)
         self.dual_ = np.array(lam, dtype=float).ravel()
-        self.nlp_ = nlp
         v0 = x[0, 0] / dts[0]  # s_0 = (0, 0, 0): the first segment's forward part
         w0 = x[0, 2] / dts[0]
         v, w = robot.clip(float(v0), float(w0))
