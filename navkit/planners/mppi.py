@@ -208,8 +208,10 @@ def shift_sequence(u: np.ndarray, dt: float, h: float) -> np.ndarray:
 class MPPIPlanner(Planner, name="mppi",
                   paper="Williams, Aldrich & Theodorou, Model predictive path integral control, "
                         "JGCD 2017 (as the ROS 2 Navigation MPPI controller, Macenski et al.)"):
-    """Sampling MPC: noised (v, w) sequences rolled out and scored by critics, softmax-averaged
-    (ROS 2 Navigation's MPPI controller)."""
+    """MPPI: noised (v, w) sequences rolled out, scored by critics and softmax-averaged.
+
+    ROS 2 Navigation's MPPI controller; see the module docstring.
+    """
 
     class Params(CrowdParams):
         batch_size: int = Field(1000, ge=1, le=100000, description="sampled control "

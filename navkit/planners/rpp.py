@@ -112,8 +112,10 @@ def regulated_speed(v_desired: float, kappa: float, clearance: float, goal_dist:
 class RPPPlanner(Planner, name="rpp",
                  paper="Macenski, Singh, Martin & Gines, Regulated pure pursuit for robot path "
                        "tracking, Autonomous Robots 2023 (as ROS 2 Navigation)"):
-    """Regulated pure pursuit of the global path: curvature and proximity speed regulation,
-    stop on an imminent collision (ROS 2 Navigation)."""
+    """Regulated pure pursuit: speed regulated by curvature and proximity, stop on collision.
+
+    ROS 2 Navigation's controller; see the module docstring.
+    """
 
     class Params(PlannerParams):
         desired_linear_vel: float | None = Field(None, gt=0, description="cruising speed "

@@ -175,8 +175,11 @@ def band_in_frame(band: np.ndarray, old_pose: np.ndarray, new_pose: np.ndarray) 
 class TEBPlanner(Planner, name="teb",
                  paper="Rösmann, Hoffmann & Bertram, Integrated online trajectory planning and "
                        "optimization in distinctive topologies, RAS 2017 (one band)"):
-    """Timed elastic band: poses and time intervals optimised by IPOPT among scan points and
-    constant-velocity pedestrians (one band, no topology search)."""
+    """Timed elastic band: poses and time intervals optimised by IPOPT (one band).
+
+    Among scan points and constant-velocity pedestrians, no topology search; see the module
+    docstring.
+    """
 
     class Params(CrowdParams):
         n_poses: int = Field(12, ge=3, le=60, description="poses of the band, the robot's "
