@@ -629,9 +629,13 @@ def aborted_legs(task: TrialTask, done: set[int], error: str) -> list[LegResult]
 
 
 def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None,
-              observer: Observer | None = None, stop_after_leg: int | None = None
-              ) -> TrialResult:
+              observer: Observer | None = None, stop_after_leg: int | None = None,
+              planner: Any = None) -> TrialResult:
     """Run one trial; ``on_leg`` is called with each leg as soon as it ends.
+
+    ``planner``: an already constructed planner to drive the trial instead of one built from
+    the configuration (the training stages drive protocol trials with a recording planner);
+    it is not closed at the end.
 
     Planner errors fail single legs. An error of the simulation itself (a bug, not the
     planner's doing) ends the trial: its remaining legs are returned ``aborted`` and the
@@ -641,15 +645,16 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
     cfg = task.config
     limits.begin_trial(task.limits)
     legs: list[LegResult] = []
-    planner = None
+    given = planner is not None
     try:
         trial = _Trial(task, observer)
-        cls = resolve_planner(cfg.planner, task.planner_source)
-        try:
-            planner = cls(cfg.planner_params)
-            construct_error = None
-        except Exception as exc:  # noqa: BLE001
-            construct_error = f"planner could not be constructed: {_error_text(exc)}"
+        construct_error = None
+        if not given:
+            cls = resolve_planner(cfg.planner, task.planner_source)
+            try:
+                planner = cls(cfg.planner_params)
+            except Exception as exc:  # noqa: BLE001
+                construct_error = f"planner could not be constructed: {_error_text(exc)}"
         restarted = False
         last = cfg.goals - 1 if stop_after_leg is None else min(stop_after_leg, cfg.goals - 1)
         for leg in range(last + 1):
@@ -674,7 +679,7 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
                 on_leg(r)
         return TrialResult(task.trial, legs + rest, time.perf_counter() - tic, err)
     finally:
-        if planner is not None:
+        if planner is not None and not given:
             try:
                 planner.close()
             except Exception:  # noqa: BLE001

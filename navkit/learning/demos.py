@@ -259,15 +259,21 @@ class DemoSet:
         return np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
     def peds(self, idx: np.ndarray) -> np.ndarray:
+        """The pedestrian grids (B, 2, n, n) of samples ``idx``, rebuilt from the sparse
+        cells."""
         n = self.grid_cells
+        idx = np.asarray(idx, dtype=np.int64)
         out = np.zeros((len(idx), 2, n, n), dtype=np.float32)
-        for b, i in enumerate(np.asarray(idx).tolist()):
-            lo, hi = int(self.ped_offsets[i]), int(self.ped_offsets[i + 1])
-            if hi > lo:
-                rc = self.ped_rc[lo:hi].astype(np.int64)
-                v = self.ped_v[lo:hi]
-                out[b, 0, rc[:, 0], rc[:, 1]] = v[:, 0]
-                out[b, 1, rc[:, 0], rc[:, 1]] = v[:, 1]
+        lo, hi = self.ped_offsets[idx], self.ped_offsets[idx + 1]
+        counts = hi - lo
+        total = int(counts.sum())
+        if total:
+            row = np.repeat(np.arange(len(idx)), counts)
+            src = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(total)
+            rc = self.ped_rc[src].astype(np.int64)
+            v = self.ped_v[src]
+            out[row, 0, rc[:, 0], rc[:, 1]] = v[:, 0]
+            out[row, 1, rc[:, 0], rc[:, 1]] = v[:, 1]
         return out
 
     def batch(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

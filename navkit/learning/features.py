@@ -291,11 +291,14 @@ def flat_from_parts(lidar: np.ndarray, peds: np.ndarray, goal: np.ndarray) -> np
     goal (B, 2) -> (B, 19202) float32."""
     b = lidar.shape[0]
     n = peds.shape[-1]
-    img = np.empty((b, CHANNELS, n, n), dtype=np.float32)
-    reps = -(-n // lidar.shape[1])
-    img[:, 0] = np.tile(lidar, (1, reps, 1))[:, :n]
+    out = np.empty((b, CHANNELS * n * n + 2), dtype=np.float32)
+    img = out[:, :CHANNELS * n * n].reshape(b, CHANNELS, n, n)
+    rows = lidar.shape[1]
+    for k in range(0, n, rows):
+        img[:, 0, k:k + rows] = lidar[:, :min(rows, n - k)]
     img[:, 1:] = peds
-    return np.concatenate([img.reshape(b, -1), np.asarray(goal, dtype=np.float32)], axis=1)
+    out[:, -2:] = goal
+    return out
 
 
 __all__ = ["CHANNELS", "DEFAULT", "DRLVOFeatures", "FLAT_SIZE", "FeatureConfig", "IMAGE_SIZE",

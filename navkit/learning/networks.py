@@ -59,6 +59,10 @@ class NetworkSpec:
     feature_dim: int = 256
     actor_hidden: int = 256
     critic_hidden: int = 128
+    encoder: str = "resnet"
+    """``resnet``: :class:`Backbone` on the 3 x 80 x 80 image; ``split``: :class:`SplitEncoder`
+    (then ``stem_channels`` and ``widths`` are its pedestrian-grid channels and its
+    (lidar conv 1, lidar conv 2, pedestrian conv 2 and 3) channels)"""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -67,6 +71,7 @@ class NetworkSpec:
 NETWORKS: dict[str, NetworkSpec] = {
     "paper": NetworkSpec("paper", 64, (64, 128, 256), stem_stride=1),
     "compact": NetworkSpec("compact", 8, (8, 16, 32), stem_stride=2, pool_stride=2),
+    "cpu": NetworkSpec("cpu", 16, (32, 64, 32), encoder="split"),
 }
 
 
@@ -78,9 +83,13 @@ def network_spec(name: str) -> NetworkSpec:
 
 
 class MaxPool3(nn.Module):
-    """Max-pool 3x3 with padding 1 and stride 1 or 2 (``nn.MaxPool2d(3, stride, 1)``),
-    computed as two separable 3-tap maxima (then every other row and column for stride 2):
-    the same function, many times faster on CPU than the generic kernel."""
+    """Max-pool 3x3 with padding 1 and stride 1 or 2 (``nn.MaxPool2d(3, stride, 1)``).
+
+    At inference (no gradient) it is computed as two separable 3-tap maxima (then every other
+    row and column for stride 2): the same function, many times faster on a CPU than the
+    generic kernel. With gradients it is ``F.max_pool2d``: the backward of the chained
+    ``torch.maximum`` (``masked_fill_``, ``where``, comparisons) took ~45 % of a PPO update of
+    the compact network, ``F.max_pool2d`` halves the update (docs/learning.md)."""
 
     def __init__(self, stride: int = 1):
         super().__init__()
@@ -89,6 +98,8 @@ class MaxPool3(nn.Module):
         self.stride = stride
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if torch.is_grad_enabled() and x.requires_grad:
+            return nn.functional.max_pool2d(x, 3, self.stride, 1)
         p = nn.functional.pad(x, (1, 1, 1, 1), value=float("-inf"))
         h = torch.maximum(torch.maximum(p[:, :, :-2], p[:, :, 1:-1]), p[:, :, 2:])
         out = torch.maximum(torch.maximum(h[..., :-2], h[..., 1:-1]), h[..., 2:])
@@ -161,6 +172,42 @@ class Backbone(nn.Module):
         return torch.flatten(self.pool(x3), 1)
 
 
+class SplitEncoder(nn.Module):
+    """A CPU-shaped encoder of the same DRL-VO image (the ``cpu`` network).
+
+    The image's lidar channel is the 20 lidar rows (10 scans x minimum and mean of 80 sectors)
+    tiled four times; this encoder reads the 20 rows once, as a 1-D signal of 20 channels
+    over the 80 sectors (conv k5 s2 -> 40, conv k3 s2 -> 20: the sector neighbourhoods a
+    2-D 3x3 stack sees, without the three copies). The two pedestrian velocity grids
+    (80 x 80 at 0.25 m, mostly zero) go through a 4 x 4 stride-4 convolution (1 m cells,
+    20 x 20), then two 3 x 3 stride-2 convolutions (10 x 10, 5 x 5). Both are flattened, so
+    the FC layer keeps where a return or a pedestrian is (no global pooling). No batch
+    normalisation: PPO's update sees the same function as its rollout.
+    """
+
+    def __init__(self, spec: NetworkSpec, lidar_rows: int = 20):
+        super().__init__()
+        l1, l2, p2 = spec.widths
+        p1 = spec.stem_channels
+        self.lidar_rows = lidar_rows
+        self.lidar = nn.Sequential(nn.Conv1d(lidar_rows, l1, 5, stride=2, padding=2),
+                                   nn.ReLU(inplace=True),
+                                   nn.Conv1d(l1, l2, 3, stride=2, padding=1),
+                                   nn.ReLU(inplace=True), nn.Flatten())
+        self.peds = nn.Sequential(nn.Conv2d(2, p1, 4, stride=4), nn.ReLU(inplace=True),
+                                  nn.Conv2d(p1, p2, 3, stride=2, padding=1),
+                                  nn.ReLU(inplace=True),
+                                  nn.Conv2d(p2, p2, 3, stride=2, padding=1),
+                                  nn.ReLU(inplace=True), nn.Flatten())
+        sectors = IMAGE_SIZE
+        self.out_dim = l2 * (sectors // 4) + p2 * (IMAGE_SIZE // 16) ** 2
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        lidar = image[:, 0, :self.lidar_rows, :]
+        return torch.cat([self.lidar(lidar.contiguous()), self.peds(image[:, 1:].contiguous())],
+                         dim=1)
+
+
 def split_flat(obs: torch.Tensor, size: int = IMAGE_SIZE) -> tuple[torch.Tensor, torch.Tensor]:
     """Flat observations (B, 3 size^2 + 2) -> image (B, 3, size, size), sub-goal (B, 2)."""
     n = CHANNELS * size * size
@@ -173,7 +220,7 @@ class FeatureNet(nn.Module):
     def __init__(self, spec: NetworkSpec):
         super().__init__()
         self.spec = spec
-        self.backbone = Backbone(spec)
+        self.backbone = Backbone(spec) if spec.encoder == "resnet" else SplitEncoder(spec)
         self.fc = nn.Sequential(nn.Linear(self.backbone.out_dim + 2, spec.feature_dim),
                                 nn.ReLU(inplace=True))
         self.out_dim = spec.feature_dim
@@ -322,5 +369,6 @@ def count_parameters(module: nn.Module) -> int:
 
 
 __all__ = ["ActorCritic", "Backbone", "Bottleneck", "ExtraBottleneck", "FeatureNet",
-           "LinearHeadCNN", "MaxPool3", "NETWORKS", "NetworkSpec", "count_parameters",
-           "for_inference", "fuse_batchnorm", "network_spec", "split_flat"]
+           "LinearHeadCNN", "MaxPool3", "NETWORKS", "NetworkSpec", "SplitEncoder",
+           "count_parameters", "cpu_capability", "cpu_runs_bfloat16", "for_inference",
+           "fuse_batchnorm", "network_spec", "split_flat"]

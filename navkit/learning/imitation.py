@@ -1,0 +1,415 @@
+"""Imitation over protocol trials: a classical teacher's demonstrations and DAgger rounds.
+
+The learned planners are taught on the evaluation's own legs: every training trial is a
+protocol trial (:func:`navkit.eval.protocol.run_trial`: one continuous crowd run, a leg per
+goal, a leg ends on contact, at the goal or at the protocol's timeout, MHT perception at
+10 Hz), in a training world with a random goal sequence (:func:`random_goal_sequence`) and a
+random crowd size. At each decision a :class:`LabellingPlanner` hands the planner's
+Observation to the teacher and records the learner's DRL-VO features of that same
+Observation with the teacher's command as the label; the leg is driven by the teacher or by
+the learner.
+
+The teacher (``rvo``, :mod:`navkit.planners.rvo`) is the best classical planner under the
+protocol (0.88 success with MHT at lobby 35, docs/evaluation.md); it decides in ~0.2 ms and is
+a deterministic function of the Observation, so a regression can fit it without averaging
+modes, and it sees exactly what the learner sees (no privileged pedestrians).
+
+- demonstrations: the teacher drives every leg (the supervised CNN's data);
+- DAgger (Ross, Gordon & Bagnell, "A Reduction of Imitation Learning and Structured
+  Prediction to No-Regret Online Learning", AISTATS 2011): the learner drives a leg with
+  probability ``1 - beta`` (the teacher otherwise, per leg), the teacher labels every state,
+  all rounds' data are aggregated and the learner is refitted.
+
+Training trials use seeds from ``TRAIN_SEED`` on and random goal sequences, the reported
+evaluation uses the worlds' fixed sequences with seed 0, and checkpoints are selected on
+protocol trials of the lobby's fixed sequence with seeds from ``SELECT_SEED`` on
+(:func:`protocol_score`): three disjoint sets. The four unseen worlds (autolab, cumberland,
+freiburg, square) are never used.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navkit.learning.demos import DemoBuffer, DemoSet
+from navkit.learning.env import command_to_action
+from navkit.learning.features import FeatureConfig, drlvo_features
+from navkit.planners.base import Command, Planner
+
+TEACHER = "rvo"
+#: Training worlds and their crowd-size ranges (the unseen test worlds are never used).
+TRAIN_WORLDS: dict[str, tuple[int, int]] = {"lobby": (5, 55), "hallway": (5, 35),
+                                            "open": (5, 30)}
+TRAIN_SEED = 10_000_000
+SELECT_SEED = 20_000_000
+Progress = Callable[[float, float, str], None]
+
+
+def _noop(done: float, total: float, desc: str) -> None:
+    pass
+
+
+# --------------------------------------------------------------------------- trials
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One training trial: a world, a crowd size, the number of legs and a seed (which also
+    draws the random goal sequence)."""
+
+    world: str
+    peds: int
+    goals: int
+    seed: int
+
+
+def training_trials(count: int, first: int, goals: int = 10,
+                    worlds: dict[str, tuple[int, int]] | None = None) -> list[TrialSpec]:
+    """Trials ``first .. first + count - 1`` of the training distribution: worlds in turn
+    (lobby every other trial, the others sharing the rest), crowd sizes uniform in each
+    world's range. Trial ``k`` depends on ``k`` only."""
+    worlds = worlds or TRAIN_WORLDS
+    names = sorted(worlds)
+    others = [n for n in names if n != "lobby"] or names
+    out = []
+    for k in range(first, first + count):
+        rng = np.random.default_rng([TRAIN_SEED, k])
+        name = "lobby" if ("lobby" in worlds and k % 2 == 0) else others[(k // 2) % len(others)]
+        lo, hi = worlds[name]
+        out.append(TrialSpec(name, int(rng.integers(lo, hi + 1)), goals, TRAIN_SEED + k))
+    return out
+
+
+def random_goal_sequence(scenario: Any, rng: np.random.Generator, count: int,
+                         step_min: float = 4.2, step_max: float = 7.0,
+                         clearance: float = 0.8, margin: float = 1.0) -> list[tuple[float, float]]:
+    """``count`` goals in free space (``clearance`` [m] from the static map) inside the box
+    of the world's own goals grown by ``margin`` [m], each ``step_min``-``step_max`` [m] from
+    the one before (the original's 4.2-7 m training goals) and reachable from it."""
+    from navkit.sim.engine import static_world
+
+    _, grid, _ = static_world(scenario)
+    goals = np.asarray(scenario.goals, dtype=float)
+    lo, hi = goals.min(axis=0) - margin, goals.max(axis=0) + margin
+    ii, jj = np.nonzero(grid.clearance >= clearance)
+    xs = grid.origin[0] + (jj + 0.5) * grid.resolution
+    ys = grid.origin[1] + (ii + 0.5) * grid.resolution
+    keep = (xs >= lo[0]) & (xs <= hi[0]) & (ys >= lo[1]) & (ys <= hi[1])
+    free = np.stack([xs[keep], ys[keep]], axis=1)
+    if len(free) == 0:
+        raise ValueError(f"world {scenario.name!r} has no free cell with {clearance} m "
+                         "clearance near its goals")
+    start = np.asarray(scenario.robot.start[:2], dtype=float)
+    seq: list[tuple[float, float]] = []
+    prev = start
+    inflation = 0.35
+    while len(seq) < count:
+        d = np.hypot(*(free - prev).T)
+        cand = np.flatnonzero((d >= step_min) & (d <= step_max))
+        if len(cand) == 0:
+            cand = np.arange(len(free))
+        for _ in range(20):
+            g = free[cand[rng.integers(len(cand))]]
+            if grid.plan((prev[0], prev[1]), (g[0], g[1]), inflation) is not None:
+                break
+        seq.append((float(g[0]), float(g[1])))
+        prev = g
+    return seq
+
+
+def trial_task(spec: TrialSpec, planner: str = TEACHER, params: dict[str, Any] | None = None,
+               random_goals: bool = True) -> Any:
+    """The protocol TrialTask of a training trial (MHT perception, the protocol's
+    definitions); with ``random_goals`` the world's goals are replaced by a random sequence
+    drawn from the trial's seed."""
+    from navkit.eval.config import EvalConfig, scenario_digest
+    from navkit.eval.protocol import TrialTask
+    from navkit.world.catalog import load_world
+
+    scenario = load_world(spec.world)
+    if random_goals:
+        rng = np.random.default_rng([spec.seed, 1])
+        goals = random_goal_sequence(scenario, rng, spec.goals)
+        scenario = scenario.model_copy(update={"goals": goals})
+    sj = scenario.model_dump_json()
+    cfg = EvalConfig(planner=planner, planner_params=dict(params or {}), world=spec.world,
+                     world_digest=scenario_digest(sj), peds=spec.peds, perception="mht",
+                     goals=spec.goals, seed=spec.seed)
+    return TrialTask(cfg, sj, 0)
+
+
+# --------------------------------------------------------------------------- labelling
+
+
+class LabellingPlanner(Planner):
+    """Drives a leg with the teacher or the learner and records, at every decision, the
+    learner's features of the Observation and the teacher's command on it (normalised as the
+    policy's action, :func:`~navkit.learning.env.command_to_action`). Not registered."""
+
+    def __init__(self, teacher: Planner, learner: Planner | None, beta: float, seed: int,
+                 features: FeatureConfig | None = None, v_scale: float = 0.5,
+                 w_scale: float = 2.0):
+        super().__init__()
+        self.teacher, self.learner, self.beta = teacher, learner, float(beta)
+        self.features = features or FeatureConfig()
+        self.v_scale, self.w_scale = v_scale, w_scale
+        self.buffer = DemoBuffer()
+        self.driver_rng = np.random.default_rng(seed)
+        self.legs_driven_by: list[str] = []
+
+    def reset(self, robot: Any, goal: np.ndarray, *, seed: int | None = None) -> None:
+        super().reset(robot, goal, seed=seed)
+        self.teacher.reset(robot, goal, seed=seed)
+        if self.learner is not None:
+            self.learner.reset(robot, goal, seed=seed)
+        teach = self.learner is None or self.driver_rng.random() < self.beta
+        self.drive_teacher_ = teach
+        self.legs_driven_by.append("teacher" if teach else "learner")
+        self.buffer.current_episode = len(self.legs_driven_by) - 1
+
+    def act(self, obs: Any) -> Command:
+        label = self.teacher.act(obs)
+        self.buffer.add(drlvo_features(obs, self.features),
+                        command_to_action(label.v, label.w, self.v_scale, self.w_scale))
+        if self.drive_teacher_ or self.learner is None:
+            return label
+        return self.learner.act(obs)
+
+
+def _learner(weights: str | None, kind: str = "cnn") -> Planner | None:
+    if weights is None:
+        return None
+    from navkit.learning.policies import load_policy, planner_class
+
+    _, _, info = load_policy(weights, check_manifest=False)
+    return planner_class(kind)(weights=weights, network=info["network"], threads=1)
+
+
+def _labelled_trial(job: tuple[TrialSpec, str | None, float, str]) -> dict[str, Any]:
+    """Worker: one labelled training trial -> a shard file and its legs' outcomes."""
+    from navkit.eval.protocol import resolve_planner, run_trial
+
+    spec, learner_weights, beta, out = job
+    teacher = resolve_planner(TEACHER)()
+    rec = LabellingPlanner(teacher, _learner(learner_weights), beta, seed=spec.seed)
+    result = run_trial(trial_task(spec), planner=rec)
+    arrays = rec.buffer.arrays()
+    tmp = out + ".tmp.npz"
+    np.savez(tmp, **arrays)
+    Path(tmp).replace(out)
+    legs = [{"outcome": leg.outcome, "driver": rec.legs_driven_by[i]
+             if i < len(rec.legs_driven_by) else None,
+             "static": bool(leg.metrics.get("collision_kind") == "static")}
+            for i, leg in enumerate(result.legs)]
+    return {"file": out, "samples": len(rec.buffer), "world": spec.world, "peds": spec.peds,
+            "seed": spec.seed, "legs": legs, "error": result.error}
+
+
+def _pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
+              on_result: Callable[[Any], None]) -> None:
+    """``fn`` over ``jobs`` in ``workers`` spawned processes (in order of completion)."""
+    if workers > 1 and len(jobs) > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(workers, maxtasksperchild=8) as pool:
+            for res in pool.imap_unordered(fn, jobs):
+                on_result(res)
+    else:
+        for job in jobs:
+            on_result(fn(job))
+
+
+def collect(out_dir: Path, trials: Sequence[TrialSpec], learner: str | None, beta: float,
+            workers: int = 2, progress: Progress = _noop, desc: str = "collect"
+            ) -> dict[str, Any]:
+    """Labelled trials into ``out_dir`` (one shard a trial, ``collect.json``); shards already
+    there are kept, so an interrupted collection resumes. Returns the meta data."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    meta_path = out_dir / "collect.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"shards": {}}
+    t0 = time.perf_counter()
+    wall0 = float(meta.get("wall_s", 0.0))
+    jobs = []
+    for spec in trials:
+        f = str(out_dir / f"trial-{spec.seed}.npz")
+        if f in meta["shards"] and Path(f).exists():
+            continue
+        jobs.append((spec, learner, beta, f))
+    total = len(trials)
+
+    def done(res: dict[str, Any]) -> None:
+        meta["shards"][res["file"]] = res
+        meta["wall_s"] = wall0 + time.perf_counter() - t0
+        meta_path.write_text(json.dumps(meta, indent=1))
+        progress(len(meta["shards"]), total, desc)
+
+    progress(total - len(jobs), total, desc)
+    _pool_map(_labelled_trial, jobs, workers, done)
+    meta["wall_s"] = wall0 + time.perf_counter() - t0
+    legs = [leg for s in meta["shards"].values() for leg in s["legs"]]
+    meta["samples"] = sum(s["samples"] for s in meta["shards"].values())
+    for who in ("teacher", "learner"):
+        mine = [leg for leg in legs if leg["driver"] == who]
+        meta[f"{who}_legs"] = len(mine)
+        meta[f"{who}_success"] = (float(np.mean([leg["outcome"] == "success" for leg in mine]))
+                                  if mine else None)
+    meta_path.write_text(json.dumps(meta, indent=1))
+    return meta
+
+
+def shard_files(out_dir: Path) -> list[Path]:
+    """The shards recorded in ``out_dir/collect.json``, in trial order."""
+    meta = json.loads((out_dir / "collect.json").read_text())
+    return sorted((Path(f) for f in meta["shards"]), key=lambda p: p.name)
+
+
+# --------------------------------------------------------------------------- fitting
+
+
+@dataclass
+class FitConfig:
+    """Supervised regression of the teacher's normalised actions (MSE)."""
+
+    network: str = "cpu"
+    epochs: int = 4
+    batch_size: int = 256
+    lr: float = 1e-3
+    lr_final: float = 1e-4
+    """cosine decay of the learning rate to this value over the epochs"""
+    weight_decay: float = 1e-4
+    val_share: float = 0.05
+    seed: int = 0
+
+
+def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
+               init: Path | None = None, threads: int = 2, progress: Progress = _noop,
+               desc: str = "fit") -> dict[str, Any]:
+    """Fit an ActorCritic's mean action to the labels in ``files``; writes
+    ``stage/epoch-<k>.pt`` weight files and ``stage/fit.json``. Resumable by epoch (state dicts
+    loaded with ``weights_only=True``, the rest as JSON)."""
+    import torch
+
+    from navkit.learning.networks import ActorCritic
+    from navkit.learning.policies import load_policy, save_policy
+
+    torch.set_num_threads(threads)
+    stage.mkdir(parents=True, exist_ok=True)
+    state_path = stage / "fit.json"
+    state: dict[str, Any] = (json.loads(state_path.read_text()) if state_path.exists()
+                             else {"epochs": [], "wall_s": 0.0})
+    ds = DemoSet.load([str(f) for f in files])
+    train_idx, val_idx = ds.split(cfg.val_share, cfg.seed)
+    torch.manual_seed(cfg.seed)
+    model = ActorCritic(cfg.network, critic=True)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    done_epochs = len(state["epochs"])
+    if done_epochs:
+        last, _, _ = load_policy(stage / f"epoch-{done_epochs}.pt", check_manifest=False)
+        model.load_state_dict(last.state_dict())
+        opt_path = stage / "optimizer.pt"
+        if opt_path.exists():
+            opt.load_state_dict(torch.load(opt_path, map_location="cpu", weights_only=True))
+    elif init is not None:
+        start, _, _ = load_policy(init, check_manifest=False)
+        model.load_state_dict(start.state_dict(), strict=False)
+    feats = FeatureConfig()
+    t0 = time.perf_counter()
+    wall0 = float(state["wall_s"])
+    n_batches = int(math.ceil(len(train_idx) / cfg.batch_size))
+    for epoch in range(done_epochs, cfg.epochs):
+        rng = np.random.default_rng([cfg.seed, epoch])
+        perm = rng.permutation(train_idx)
+        model.train()
+        losses = []
+        for b in range(n_batches):
+            step = epoch * n_batches + b
+            frac = step / max(1, cfg.epochs * n_batches)
+            lr = cfg.lr_final + 0.5 * (cfg.lr - cfg.lr_final) * (1 + math.cos(math.pi * frac))
+            for g in opt.param_groups:
+                g["lr"] = lr
+            x, y = ds.batch(perm[b * cfg.batch_size:(b + 1) * cfg.batch_size])
+            loss = ((model(torch.from_numpy(x)) - torch.from_numpy(y)) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses.append(loss.item())
+            progress(step + 1, cfg.epochs * n_batches, desc)
+        model.eval()
+        with torch.no_grad():
+            vl = []
+            for k in range(0, len(val_idx), 1024):
+                x, y = ds.batch(val_idx[k:k + 1024])
+                vl.append(float(((model(torch.from_numpy(x)) - torch.from_numpy(y)) ** 2)
+                                .sum()) / 2)
+        path = save_policy(model, stage / f"epoch-{epoch + 1}.pt", kind, feats,
+                           {"epoch": epoch + 1, "samples": len(ds)})
+        tmp = stage / "optimizer.tmp"
+        torch.save(opt.state_dict(), tmp)
+        tmp.replace(stage / "optimizer.pt")
+        state["epochs"].append({"epoch": epoch + 1, "file": str(path),
+                                "train_mse": float(np.mean(losses)),
+                                "val_mse": sum(vl) / max(1, len(val_idx))})
+        state["wall_s"] = wall0 + time.perf_counter() - t0
+        state["samples"] = len(ds)
+        state_path.write_text(json.dumps(state, indent=1))
+    return state
+
+
+# --------------------------------------------------------------------------- selection
+
+
+def _scored_trial(job: tuple[str, dict[str, Any], int, int]) -> list[dict[str, Any]]:
+    from navkit.eval.protocol import run_trial
+    from navkit.learning.policies import planner_class
+
+    kind, params, peds, trial = job
+    spec = TrialSpec("lobby", peds, 25, SELECT_SEED + trial)
+    task = trial_task(spec, planner=kind, params=params, random_goals=False)
+    planner = planner_class(kind)(params)
+    res = run_trial(task, planner=planner)
+    return [{"outcome": leg.outcome, "kind": leg.metrics.get("collision_kind"),
+             "speed": leg.metrics.get("avg_speed_mps")} for leg in res.legs]
+
+
+def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
+                   workers: int = 2) -> dict[str, Any]:
+    """Success, collision (pedestrian, static) and timeout rates of a weight file on protocol
+    trials of the lobby's 25-goal sequence at ``peds`` pedestrians, MHT, seeds from
+    ``SELECT_SEED`` on (disjoint from training and from the reported seed 0)."""
+    from navkit.learning.policies import load_policy
+
+    _, _, info = load_policy(weights, check_manifest=False)
+    params = {"weights": str(weights), "network": info["network"], "threads": 1}
+    legs: list[dict[str, Any]] = []
+    _pool_map(_scored_trial, [(kind, params, peds, t) for t in range(trials)], workers,
+              legs.extend)
+    n = max(1, len(legs))
+    speeds = [leg["speed"] for leg in legs if leg["speed"] is not None]
+    return {"legs": len(legs),
+            "success": sum(leg["outcome"] == "success" for leg in legs) / n,
+            "collision_pedestrian": sum(leg["kind"] == "pedestrian" for leg in legs) / n,
+            "collision_static": sum(leg["kind"] == "static" for leg in legs) / n,
+            "timeout": sum(leg["outcome"] == "timeout" for leg in legs) / n,
+            "speed_mps": float(np.mean(speeds)) if speeds else None}
+
+
+def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
+    """Whether score ``a`` beats ``b`` (success, then fewer static collisions)."""
+    if b is None:
+        return a is not None
+    if a is None:
+        return False
+    return (a["success"], -a["collision_static"]) > (b["success"], -b["collision_static"])
+
+
+__all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "TEACHER", "TRAIN_SEED",
+           "TRAIN_WORLDS", "TrialSpec", "better", "collect", "fit_policy", "protocol_score",
+           "random_goal_sequence", "shard_files", "training_trials", "trial_task"]

@@ -1,0 +1,325 @@
+"""The training pipeline behind the shipped weights: ``navkit train all``.
+
+Stages, each in its own folder under ``--out``, resumable at any point (a stage that finished
+is skipped, one that was interrupted continues from its files):
+
+1. ``demos``: the teacher (``rvo``) drives labelled protocol trials in the training worlds
+   (:mod:`navkit.learning.imitation`);
+2. ``cnn``: the supervised CNN baseline (Xie, Xin & Dames, IROS 2021), the network regressed on
+   the demonstrations; the epoch kept is the best on the selection trials;
+3. ``dagger``: DAgger rounds from the CNN: the learner drives, the teacher labels, the
+   learner is refitted on everything; the round kept is the best on the selection trials;
+4. ``drlvo`` / ``drl``: PPO on the paper's reward (with / without r_d) from the DAgger policy
+   (:mod:`navkit.learning.ppo`), with a decaying imitation term toward the teacher's labels;
+5. shipping: the kept weight files into the package with their manifest entries.
+
+Every stage writes ``summary.json``; :mod:`navkit.report.training` draws the curves from the
+logs (``navkit plot training DIR``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from navkit.learning.imitation import (
+    FitConfig,
+    better,
+    collect,
+    fit_policy,
+    protocol_score,
+    shard_files,
+    training_trials,
+)
+
+Progress = Callable[[float, float, str], None]
+DEFAULT_OUT = Path("navkit-train")
+
+
+def _noop(done: float, total: float, desc: str) -> None:
+    pass
+
+
+def _log(path: Path, record: dict[str, Any]) -> None:
+    with open(path, "a", encoding="utf-8") as f:
+        f.write(json.dumps(record) + "\n")
+
+
+@dataclass
+class ImitationConfig:
+    """Sizes of the imitation stages (defaults: what ``navkit train all`` runs)."""
+
+    network: str = "cpu"
+    demo_trials: int = 24
+    legs_per_trial: int = 10
+    cnn_epochs: int = 6
+    cnn_select_epochs: tuple[int, ...] = (2, 4, 6)
+    dagger_rounds: int = 4
+    dagger_trials: int = 16
+    dagger_betas: tuple[float, ...] = (0.5, 0.25)
+    """the teacher's share of the legs in the first rounds; 0 after them"""
+    dagger_epochs: int = 1
+    dagger_lr: float = 5e-4
+    select_trials: int = 2
+    """selection trials (25 legs each) at lobby 35"""
+    workers: int = 2
+    threads: int = 1
+    """torch threads of the fits (2 threads were 5x slower than 1 when the other core was
+    busy)"""
+    seed: int = 0
+
+
+def _summary(stage: Path) -> dict[str, Any] | None:
+    p = stage / "summary.json"
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def _write_summary(stage: Path, data: dict[str, Any]) -> dict[str, Any]:
+    (stage / "summary.json").write_text(json.dumps(data, indent=1))
+    return data
+
+
+def _score(stage: Path, weights: Path, kind: str, cfg: ImitationConfig,
+           cache: dict[str, Any], label: str) -> dict[str, Any]:
+    """Protocol score of a weight file, cached in ``cache`` under ``label``."""
+    if label not in cache:
+        t = time.perf_counter()
+        cache[label] = protocol_score(weights, kind, trials=cfg.select_trials,
+                                      workers=cfg.workers) | {
+            "file": str(weights), "score_s": time.perf_counter() - t}
+        _log(stage / "log.jsonl", {"event": "select", "label": label, **cache[label]})
+    return cache[label]
+
+
+def stage_demos(out: Path, cfg: ImitationConfig, progress: Progress = _noop) -> dict[str, Any]:
+    stage = out / "demos"
+    done = _summary(stage)
+    if done:
+        return done
+    trials = training_trials(cfg.demo_trials, 0, cfg.legs_per_trial)
+    meta = collect(stage, trials, None, 1.0, cfg.workers, progress, "demos (trials)")
+    return _write_summary(stage, {"stage": "demos", "trials": len(trials),
+                                  "samples": meta["samples"], "wall_s": meta["wall_s"],
+                                  "teacher_success": meta["teacher_success"]})
+
+
+def stage_cnn(out: Path, cfg: ImitationConfig, progress: Progress = _noop) -> dict[str, Any]:
+    stage = out / "cnn"
+    done = _summary(stage)
+    if done:
+        return done
+    stage.mkdir(parents=True, exist_ok=True)
+    fit = FitConfig(network=cfg.network, epochs=cfg.cnn_epochs, seed=cfg.seed)
+    state = fit_policy(stage, shard_files(out / "demos"), fit, "cnn", threads=cfg.threads,
+                       progress=progress, desc="cnn (batches)")
+    scores_path = stage / "scores.json"
+    scores = json.loads(scores_path.read_text()) if scores_path.exists() else {}
+    best = None
+    for e in cfg.cnn_select_epochs:
+        if e > len(state["epochs"]):
+            continue
+        s = _score(stage, stage / f"epoch-{e}.pt", "cnn", cfg, scores, f"epoch-{e}")
+        scores_path.write_text(json.dumps(scores, indent=1))
+        if better(s, best):
+            best = s | {"epoch": e}
+    assert best is not None
+    shutil.copyfile(best["file"], stage / "best.pt")
+    return _write_summary(stage, {"stage": "cnn", "config": asdict(fit), "best": best,
+                                  "epochs": state["epochs"], "wall_s": state["wall_s"],
+                                  "samples": state["samples"]})
+
+
+def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = _noop
+                 ) -> dict[str, Any]:
+    stage = out / "dagger"
+    done = _summary(stage)
+    if done:
+        return done
+    stage.mkdir(parents=True, exist_ok=True)
+    state_path = stage / "state.json"
+    state = json.loads(state_path.read_text()) if state_path.exists() else {
+        "rounds": [], "scores": {}, "wall_s": 0.0}
+    t0 = time.perf_counter()
+    wall0 = state["wall_s"]
+    if "best" not in state:
+        cnn = _summary(out / "cnn")
+        assert cnn is not None
+        state["best"] = cnn["best"] | {"round": 0}
+        shutil.copyfile(out / "cnn" / "best.pt", stage / "best.pt")
+    files = shard_files(out / "demos")
+    first = cfg.demo_trials
+    for r in range(1, cfg.dagger_rounds + 1):
+        rdir = stage / f"round-{r}"
+        trials = training_trials(cfg.dagger_trials, first + (r - 1) * cfg.dagger_trials,
+                                 cfg.legs_per_trial)
+        beta = cfg.dagger_betas[r - 1] if r - 1 < len(cfg.dagger_betas) else 0.0
+        if len(state["rounds"]) >= r:
+            files += shard_files(rdir / "data")
+            continue
+        learner = rdir / "learner.pt"
+        rdir.mkdir(exist_ok=True)
+        if not learner.exists():
+            shutil.copyfile(stage / "best.pt", learner)
+        meta = collect(rdir / "data", trials, str(learner), beta, cfg.workers, progress,
+                       f"dagger round {r} (trials)")
+        files += shard_files(rdir / "data")
+        fit = FitConfig(network=cfg.network, epochs=cfg.dagger_epochs, lr=cfg.dagger_lr,
+                        lr_final=cfg.dagger_lr * 0.1, seed=cfg.seed + r)
+        fitted = fit_policy(rdir / "fit", files, fit, "cnn", init=learner,
+                            threads=cfg.threads, progress=progress,
+                            desc=f"dagger round {r} fit (batches)")
+        last = rdir / "fit" / f"epoch-{cfg.dagger_epochs}.pt"
+        s = _score(stage, last, "cnn", cfg, state["scores"], f"round-{r}")
+        kept = better(s, state["best"])
+        if kept:
+            state["best"] = s | {"round": r}
+            shutil.copyfile(last, stage / "best.pt")
+        rec = {"round": r, "beta": beta, "samples": meta["samples"],
+               "samples_total": fitted["samples"],
+               "learner_success_collecting": meta["learner_success"],
+               "teacher_success_collecting": meta["teacher_success"],
+               "val_mse": fitted["epochs"][-1]["val_mse"], "score": s, "kept": kept,
+               "wall_s": wall0 + time.perf_counter() - t0}
+        state["rounds"].append(rec)
+        state["wall_s"] = rec["wall_s"]
+        state_path.write_text(json.dumps(state, indent=1))
+        _log(stage / "log.jsonl", {"event": "round", **rec})
+    return _write_summary(stage, {"stage": "dagger", "config": asdict(cfg),
+                                  "rounds": state["rounds"], "best": state["best"],
+                                  "wall_s": state["wall_s"]})
+
+
+def machine_info() -> dict[str, Any]:
+    """The CPU, core count, torch version and commit that a training run ran on."""
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                cwd=Path(__file__).parent, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    import torch
+
+    return {"cpu": cpu, "cores": os.cpu_count(), "torch": torch.__version__,
+            "cpu_capability": torch.backends.cpu.get_cpu_capability(), "commit": commit}
+
+
+@dataclass
+class PipelineConfig:
+    """Everything ``navkit train all`` runs."""
+
+    imitation: ImitationConfig = field(default_factory=ImitationConfig)
+    ppo: dict[str, Any] = field(default_factory=dict)
+    """PPOConfig overrides (see :mod:`navkit.learning.ppo`)"""
+    kinds: tuple[str, ...] = ("drlvo", "drl")
+
+
+def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = _noop
+              ) -> dict[str, Any]:
+    """PPO for ``kind`` from the DAgger policy (its selection score is PPO's step 0)."""
+    from navkit.learning.ppo import PPOConfig, train_ppo
+
+    done = _summary(out / kind)
+    if done:
+        return done
+    dagger = _summary(out / "dagger")
+    assert dagger is not None
+    ppo = PPOConfig(**{"workers": cfg.imitation.workers, "threads": cfg.imitation.threads,
+                       "select_trials": cfg.imitation.select_trials, **cfg.ppo})
+    return train_ppo(out, kind, out / "dagger" / "best.pt", ppo, progress,
+                     init_score=dagger["best"])
+
+
+def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = _noop,
+            do_ship: bool = True, command: str = "") -> dict[str, Any]:
+    """Every stage in order (each skipped when its summary exists), then shipping;
+    ``pipeline.json`` records the command, the machine and each stage's wall time."""
+    cfg = cfg or PipelineConfig()
+    out.mkdir(parents=True, exist_ok=True)
+    record_path = out / "pipeline.json"
+    record = json.loads(record_path.read_text()) if record_path.exists() else {
+        "command": command, "config": asdict(cfg), "machine": machine_info(), "sittings": 0,
+        "stages": {}}
+    record["sittings"] += 1
+    record_path.write_text(json.dumps(record, indent=1))
+    stages: list[tuple[str, Callable[[], dict[str, Any]]]] = [
+        ("demos", lambda: stage_demos(out, cfg.imitation, progress)),
+        ("cnn", lambda: stage_cnn(out, cfg.imitation, progress)),
+        ("dagger", lambda: stage_dagger(out, cfg.imitation, progress))]
+    stages += [(k, lambda k=k: stage_ppo(out, k, cfg, progress)) for k in cfg.kinds]
+    for name, run in stages:
+        summary = run()
+        record["stages"][name] = {"wall_s": summary.get("wall_s"),
+                                  "steps": summary.get("steps"),
+                                  "best": summary.get("best")}
+        record_path.write_text(json.dumps(record, indent=1))
+    record["wall_s"] = sum(float(s["wall_s"] or 0.0) for s in record["stages"].values())
+    record_path.write_text(json.dumps(record, indent=1))
+    if do_ship:
+        record["shipped"] = [str(p) for p in ship(out, ("cnn",) + tuple(cfg.kinds))]
+    return record
+
+
+def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
+         dest: Path | None = None) -> list[Path]:
+    """Copy ``out/<kind>/best.pt`` into the package weights folder as ``<kind>-<network>.pt``
+    with a manifest entry: the pipeline's command, commit, machine and wall time, the stage's
+    configuration, environment steps and the selection that kept the file."""
+    from navkit.learning import WEIGHTS_DIR
+    from navkit.learning.policies import load_policy, write_manifest_entry
+
+    dest = dest or WEIGHTS_DIR
+    dest.mkdir(parents=True, exist_ok=True)
+    record_path = out / "pipeline.json"
+    record = json.loads(record_path.read_text()) if record_path.exists() else {}
+    demos = _summary(out / "demos") or {}
+    dagger = _summary(out / "dagger") or {}
+    shipped = []
+    for kind in kinds:
+        src = out / kind / "best.pt"
+        if not src.exists():
+            continue
+        summary = _summary(out / kind) or {}
+        _, _, info = load_policy(src, check_manifest=False)
+        target = dest / f"{kind}-{info['network']}.pt"
+        shutil.copyfile(src, target)
+        entry = {"kind": kind, "network": info["network"], "format": info["format"],
+                 "features": info["features"], "command": record.get("command"),
+                 "machine": record.get("machine"), "pipeline_wall_s": record.get("wall_s"),
+                 "stage_wall_s": summary.get("wall_s"), "training": summary.get("config"),
+                 "selected_by": summary.get("best"),
+                 "demos": {k: demos.get(k) for k in ("trials", "samples", "teacher_success")}}
+        if kind == "cnn":
+            entry["steps"] = {"demo_samples": summary.get("samples"),
+                              "epochs": len(summary.get("epochs", []))}
+        else:
+            entry["steps"] = {"ppo_env_steps_total": summary.get("steps"),
+                              "ppo_env_steps_selected": (summary.get("best") or {}).get(
+                                  "steps")}
+            entry["init"] = {"dagger_best": dagger.get("best"),
+                             "dagger_rounds": [{k: r.get(k) for k in (
+                                 "round", "beta", "samples", "samples_total", "kept")}
+                                 | {"success": r["score"]["success"]}
+                                 for r in dagger.get("rounds", [])]}
+        write_manifest_entry(target, entry)
+        shipped.append(target)
+    return shipped
+
+
+__all__ = ["DEFAULT_OUT", "ImitationConfig", "PipelineConfig", "machine_info", "run_all",
+           "ship", "stage_cnn", "stage_dagger", "stage_demos", "stage_ppo"]

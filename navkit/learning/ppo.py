@@ -1,0 +1,424 @@
+"""PPO for DRL-VO and DRL on the protocol's own legs, with a decaying imitation term.
+
+Proximal policy optimisation (Schulman, Wolski, Dhariwal, Radford & Klimov, "Proximal Policy
+Optimization Algorithms", 2017) with generalised advantage estimation (Schulman et al.,
+ICLR 2016) on the paper's reward (Xie & Dames, T-RO 2023, Sec. IV-C;
+:mod:`navkit.learning.rewards`): r_g + r_c + r_w + r_d for ``drlvo``, without r_d for ``drl``.
+
+Rollouts are protocol trials (:func:`navkit.eval.protocol.run_trial` in the training worlds
+with random goal sequences, :mod:`navkit.learning.imitation`): each leg is an episode, ending
+on contact (r = -20), at the goal (+20) or at the protocol's timeout (-20); the robot sees
+what it sees in the evaluation (MHT at 10 Hz). Decisions at every simulation step (20 Hz).
+The per-step terms are the paper's: 3.2 x progress to the goal [m], -0.2 (1.2 - d) within
+1.2 m of the nearest scan return, -0.1 |w| above 1 rad/s and r_d. The paper's "collision"
+(a return within 0.3 m) is the protocol's contact here, so the task trained is the task
+judged. Workers (``workers`` processes) run one trial each with the current policy and a
+seed of their own; the update runs in the main process.
+
+Against the collapse PPO fine-tuning is known for (the original's users report spinning in
+place; three runs from a cloned policy collapsed within 5,000 steps here, docs/learning.md):
+
+- the policy starts from the DAgger policy, with a small state-independent standard
+  deviation (``log_std_init``);
+- the critic is an MLP head (FC 128 + tanh -> 1, the original's ``vf`` net) on the policy's
+  features with the gradient stopped, so value regression on returns of +-20 cannot move the
+  features the actor relies on, and one forward pass of the encoder serves both (half the
+  update's cost of a critic with its own encoder); it is trained alone for
+  ``critic_warmup_iters`` iterations before the policy moves;
+- an imitation term ``bc_coef * |mu(s) - a_teacher(s)|^2`` toward the teacher's label of every
+  visited state (the teacher labels while the learner drives, as in DAgger) decays
+  geometrically from ``bc_coef`` to ``bc_final`` over the run;
+- an epoch stops early once the approximate KL divergence passes ``target_kl``;
+- checkpoints are selected on protocol trials of the lobby (seeds disjoint from training and
+  from the reported ones), the starting policy included, so the kept policy is never worse
+  than the start on those trials.
+
+Everything is resumable: ``state.json`` and weights-only torch state dicts per iteration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from navkit.learning.demos import DemoBuffer, DemoSet
+from navkit.learning.env import action_to_command, command_to_action
+from navkit.learning.features import FeatureConfig, drlvo_features
+from navkit.learning.imitation import (
+    TEACHER,
+    _pool_map,
+    better,
+    protocol_score,
+    training_trials,
+    trial_task,
+)
+from navkit.learning.rewards import RewardConfig, drlvo_reward
+from navkit.planners.base import Command, Planner
+
+Progress = Callable[[float, float, str], None]
+#: first training-trial index of the PPO rollouts (the imitation stages use lower ones)
+ROLLOUT_TRIAL0 = 1_000_000
+
+
+def _noop(done: float, total: float, desc: str) -> None:
+    pass
+
+
+@dataclass
+class PPOConfig:
+    """PPO settings (defaults: what ``navkit train all`` runs)."""
+
+    total_steps: int = 400_000
+    legs_per_trial: int = 10
+    trials_per_iter: int = 2
+    n_epochs: int = 3
+    batch_size: int = 512
+    lr: float = 1e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    target_kl: float = 0.03
+    log_std_init: float = -1.6
+    bc_coef: float = 1.0
+    bc_final: float = 0.05
+    critic_warmup_iters: int = 2
+    select_every: int = 6
+    """iterations between selections (2 x 25 lobby legs each)"""
+    select_trials: int = 2
+    workers: int = 2
+    threads: int = 1
+    seed: int = 0
+    time_budget_s: float | None = None
+
+
+class RolloutPlanner(Planner):
+    """Samples the policy's Gaussian, records each decision (features, action, log-prob,
+    the teacher's label) and the reward of the transition it ends. Not registered."""
+
+    def __init__(self, model: Any, log_std: np.ndarray, teacher: Planner, seed: int,
+                 reward: RewardConfig):
+        super().__init__()
+        self.model, self.log_std, self.teacher = model, np.asarray(log_std), teacher
+        self.rng = np.random.default_rng(seed)
+        self.reward = reward
+        self.features = FeatureConfig()
+        self.buffer = DemoBuffer()
+        self.actions: list[np.ndarray] = []
+        self.logp: list[float] = []
+        self.rewards: list[float] = []
+        self.dones: list[bool] = []
+        self.episodes = -1
+
+    def reset(self, robot: Any, goal: np.ndarray, *, seed: int | None = None) -> None:
+        super().reset(robot, goal, seed=seed)
+        self.teacher.reset(robot, goal, seed=seed)
+        self.episodes += 1
+        self.buffer.current_episode = self.episodes
+        self.prev_dist_: float | None = None
+
+    def _step_reward(self, obs: Any) -> float:
+        dist = float(np.hypot(*obs.goal))
+        finite = obs.scan.ranges[np.isfinite(obs.scan.ranges)]
+        terms = drlvo_reward(progress=self.prev_dist_ - dist, reached=False, timed_out=False,
+                             nearest=float(finite.min()) if finite.size else math.inf,
+                             collided=False, w=float(obs.twist[1]),
+                             ped_positions=obs.tracks.positions,
+                             ped_velocities=obs.tracks.velocities, speed=float(obs.twist[0]),
+                             subgoal=obs.subgoal, config=self.reward)
+        return terms.total
+
+    def act(self, obs: Any) -> Command:
+        import torch
+
+        if self.prev_dist_ is not None:
+            self.rewards.append(self._step_reward(obs))
+            self.dones.append(False)
+        self.prev_dist_ = float(np.hypot(*obs.goal))
+        label = self.teacher.act(obs)
+        f = drlvo_features(obs, self.features)
+        with torch.no_grad():
+            mean = self.model(torch.from_numpy(f.flat()[None]))[0].numpy()
+        std = np.exp(self.log_std)
+        a = mean + std * self.rng.standard_normal(2)
+        logp = float(np.sum(-0.5 * ((a - mean) / std) ** 2 - self.log_std
+                            - 0.5 * math.log(2 * math.pi)))
+        self.buffer.add(f, command_to_action(label.v, label.w, 0.5, 2.0))
+        self.actions.append(a.astype(np.float32))
+        self.logp.append(logp)
+        v, w = action_to_command(a, 0.5, 2.0)
+        return Command(v, w)
+
+    def end_leg(self, leg: Any) -> None:
+        """The leg's last transition: +20 at the goal, -20 on contact or at the timeout."""
+        if self.prev_dist_ is None:
+            return
+        r = self.reward
+        terminal = {"success": r.goal_reward, "collision": -r.collision_penalty,
+                    "timeout": -r.timeout_penalty}.get(leg.outcome, 0.0)
+        self.rewards.append(terminal)
+        self.dones.append(True)
+        self.prev_dist_ = None
+
+
+def _rollout(job: tuple[str, Any, bool, str]) -> dict[str, Any]:
+    """Worker: one protocol trial with the policy in ``weights`` -> transitions file."""
+    import torch
+
+    from navkit.eval.protocol import resolve_planner, run_trial
+    from navkit.learning.policies import load_policy
+
+    weights, spec, heading, out = job
+    torch.set_num_threads(1)
+    model, _, _ = load_policy(weights, check_manifest=False)
+    log_std = model.log_std.detach().numpy().copy()
+    reward = RewardConfig(use_heading=heading, collision_distance=0.0)
+    rec = RolloutPlanner(model, log_std, resolve_planner(TEACHER)(), spec.seed, reward)
+    result = run_trial(trial_task(spec), planner=rec, on_leg=rec.end_leg)
+    n = len(rec.actions)
+    if len(rec.rewards) < n:  # a trial that failed mid-leg: close the open episode
+        rec.rewards.append(0.0)
+        rec.dones.append(True)
+    arrays = rec.buffer.arrays() | {
+        "taken": np.asarray(rec.actions, np.float32).reshape(-1, 2),
+        "logp": np.asarray(rec.logp, np.float32), "reward": np.asarray(rec.rewards[:n],
+                                                                       np.float32),
+        "done": np.asarray(rec.dones[:n], bool)}
+    np.savez(out, **arrays)
+    legs = [leg.outcome for leg in result.legs]
+    return {"file": out, "steps": n, "legs": legs, "seed": spec.seed,
+            "return": float(np.sum(arrays["reward"])), "error": result.error}
+
+
+def _gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, gamma: float,
+         lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """Advantages and returns; every episode ends with ``done`` (no bootstrap)."""
+    adv = np.zeros_like(rewards)
+    last = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        nxt = 0.0 if dones[t] else values[t + 1]
+        delta = rewards[t] + gamma * nxt - values[t]
+        last = delta + gamma * lam * (0.0 if dones[t] else last)
+        adv[t] = last
+    return adv, adv + values
+
+
+def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
+              progress: Progress = _noop, init_score: dict[str, Any] | None = None
+              ) -> dict[str, Any]:
+    """PPO for ``kind`` (``drlvo`` with r_d, ``drl`` without) from the weight file ``init``;
+    writes ``out/<kind>``: ``best.pt``, ``log.jsonl``, ``state.json``, ``summary.json``."""
+    import torch
+
+    from navkit.learning.networks import ActorCritic
+    from navkit.learning.policies import load_policy, save_policy
+
+    if kind not in ("drlvo", "drl"):
+        raise ValueError(f"PPO stage must be 'drlvo' or 'drl', got {kind!r}")
+    cfg = cfg or PPOConfig()
+    torch.set_num_threads(cfg.threads)
+    stage = out / kind
+    stage.mkdir(parents=True, exist_ok=True)
+    state_path = stage / "state.json"
+    feats = FeatureConfig()
+    start, _, info = load_policy(init, check_manifest=False)
+    network = info["network"]
+    actor = ActorCritic(network, critic=True)
+    if state_path.exists():
+        state = json.loads(state_path.read_text())
+        actor.load_state_dict(torch.load(stage / "actor.pt", weights_only=True))
+    else:
+        actor.load_state_dict(start.state_dict(), strict=False)
+        with torch.no_grad():
+            actor.log_std.fill_(cfg.log_std_init)
+        state = {"iteration": 0, "steps": 0, "wall_s": 0.0, "best": None, "scores": [],
+                 "init": str(init)}
+    head = list(actor.vf.parameters()) + list(actor.value.parameters())
+    head_ids = {id(p) for p in head}
+    opt_pi = torch.optim.Adam([p for p in actor.parameters() if id(p) not in head_ids],
+                              lr=cfg.lr)
+    opt_vf = torch.optim.Adam(head, lr=1e-3)
+    if (stage / "opt.pt").exists():
+        saved = torch.load(stage / "opt.pt", weights_only=True)
+        opt_pi.load_state_dict(saved["pi"])
+        opt_vf.load_state_dict(saved["vf"])
+    t0 = time.perf_counter()
+    wall0 = float(state["wall_s"])
+    current = stage / "current.pt"
+
+    def elapsed() -> float:
+        return wall0 + time.perf_counter() - t0
+
+    def select() -> None:
+        actor.eval()
+        path = save_policy(actor, current, kind, feats, {"ppo_steps": state["steps"]})
+        if state["best"] is None and init_score is not None and state["steps"] == 0:
+            s = dict(init_score)
+        else:
+            s = protocol_score(path, kind, trials=cfg.select_trials, workers=cfg.workers)
+        rec = {"event": "select", "iteration": state["iteration"], "steps": state["steps"],
+               "wall_s": elapsed(), **s}
+        if better(s, state["best"]):
+            shutil.copyfile(path, stage / "best.pt")
+            state["best"] = rec
+            rec["new_best"] = True
+        state["scores"].append(rec)
+        _log(stage / "log.jsonl", rec)
+
+    def save() -> None:
+        state["wall_s"] = elapsed()
+        for name, obj in (("actor.pt", actor.state_dict()),
+                          ("opt.pt", {"pi": opt_pi.state_dict(), "vf": opt_vf.state_dict()})):
+            torch.save(obj, stage / (name + ".tmp"))
+            (stage / (name + ".tmp")).replace(stage / name)
+        state_path.write_text(json.dumps(state, indent=1))
+
+    if state["best"] is None:
+        select()
+        save()
+    heading = kind == "drlvo"
+    n_iters = math.ceil(cfg.total_steps / max(1, cfg.legs_per_trial * cfg.trials_per_iter * 250))
+    while state["steps"] < cfg.total_steps:
+        if cfg.time_budget_s and elapsed() > cfg.time_budget_s:
+            break
+        it = state["iteration"]
+        tic = time.perf_counter()
+        actor.eval()
+        save_policy(actor, current, kind, feats, {"ppo_steps": state["steps"]})
+        first = ROLLOUT_TRIAL0 + it * cfg.trials_per_iter + (0 if heading else 500_000)
+        specs = training_trials(cfg.trials_per_iter, first, cfg.legs_per_trial)
+        roll_dir = stage / "rollouts"
+        roll_dir.mkdir(exist_ok=True)
+        jobs = [(str(current), s, heading, str(roll_dir / f"{s.seed}.npz")) for s in specs]
+        results: list[dict[str, Any]] = []
+        _pool_map(_rollout, jobs, cfg.workers, results.append)
+        results.sort(key=lambda r: r["seed"])
+        rollout_s = time.perf_counter() - tic
+        files = [r["file"] for r in results]
+        ds = DemoSet.load(files)
+        parts = [dict(np.load(f)) for f in files]
+        taken = np.concatenate([p["taken"] for p in parts])
+        old_logp = np.concatenate([p["logp"] for p in parts])
+        rewards = np.concatenate([p["reward"] for p in parts])
+        dones = np.concatenate([p["done"] for p in parts])
+        n = len(rewards)
+        tic = time.perf_counter()
+        with torch.no_grad():
+            values = np.concatenate([
+                actor.act_value(torch.from_numpy(ds.batch(np.arange(k, min(n, k + 1024)))[0]))
+                [1].numpy() for k in range(0, n, 1024)])
+        adv, ret = _gae(rewards, values, dones, cfg.gamma, cfg.gae_lambda)
+        frac = min(1.0, state["steps"] / max(1, cfg.total_steps))
+        bc = cfg.bc_coef * (cfg.bc_final / cfg.bc_coef) ** frac
+        train_actor = it >= cfg.critic_warmup_iters
+        stats = _update(actor, opt_pi, opt_vf, ds, taken, old_logp, adv, ret, cfg, bc,
+                        train_actor, np.random.default_rng([cfg.seed, it]))
+        update_s = time.perf_counter() - tic
+        outcomes = [o for r in results for o in r["legs"]]
+        rec = {"event": "iteration", "iteration": it, "steps": state["steps"] + n,
+               "wall_s": elapsed(), "rollout_s": rollout_s, "update_s": update_s,
+               "env_steps_per_s": n / (rollout_s + update_s),
+               "update_ms_per_sample": 1e3 * update_s / max(1, n * cfg.n_epochs),
+               "legs": len(outcomes),
+               "success": float(np.mean([o == "success" for o in outcomes])) if outcomes
+               else None,
+               "collision": float(np.mean([o == "collision" for o in outcomes])) if outcomes
+               else None,
+               "return_per_leg": float(rewards.sum() / max(1, int(dones.sum()))),
+               "speed_mps": float(np.mean((taken[:, 0].clip(-1, 1) + 1) * 0.25)),
+               "bc_coef": bc, "actor_trained": train_actor, **stats}
+        _log(stage / "log.jsonl", rec)
+        state["iteration"] = it + 1
+        state["steps"] += n
+        for f in files:
+            Path(f).unlink(missing_ok=True)
+        progress(min(state["steps"], cfg.total_steps), cfg.total_steps, f"{kind} PPO steps")
+        if (it + 1) % cfg.select_every == 0:
+            select()
+        save()
+    if not state["scores"] or state["scores"][-1]["steps"] != state["steps"]:
+        select()
+        save()
+    del n_iters
+    summary = {"stage": kind, "config": asdict(cfg), "steps": state["steps"],
+               "iterations": state["iteration"], "wall_s": state["wall_s"],
+               "best": state["best"], "init": state["init"]}
+    (stage / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def _update(actor: Any, opt_pi: Any, opt_vf: Any, ds: DemoSet, taken: np.ndarray,
+            old_logp: np.ndarray, adv: np.ndarray, ret: np.ndarray, cfg: PPOConfig, bc: float,
+            train_actor: bool, rng: np.random.Generator) -> dict[str, float]:
+    """The PPO epochs over one rollout: clipped surrogate + imitation term for the actor,
+    value regression for the critic head on the detached features; the actor's epochs stop
+    early past ``target_kl``."""
+    import torch
+
+    actor.train()
+    n = len(adv)
+    a_t = torch.from_numpy(taken)
+    lp_t = torch.from_numpy(old_logp)
+    adv_t = torch.from_numpy(((adv - adv.mean()) / (adv.std() + 1e-8)).astype(np.float32))
+    ret_t = torch.from_numpy(ret.astype(np.float32))
+    labels = torch.from_numpy(ds.action)
+    kls, clips, vfs, bcs = [], [], [], []
+    stop = False
+    for _ in range(cfg.n_epochs):
+        perm = rng.permutation(n)
+        for k in range(0, n, cfg.batch_size):
+            idx = perm[k:k + cfg.batch_size]
+            x = torch.from_numpy(ds.batch(idx)[0])
+            it = torch.from_numpy(idx)
+            feats = actor.features(x)
+            value = actor.value(actor.vf(feats.detach())).squeeze(-1)
+            vf_loss = ((value - ret_t[it]) ** 2).mean()
+            opt_vf.zero_grad()
+            (cfg.vf_coef * vf_loss).backward()
+            opt_vf.step()
+            vfs.append(vf_loss.item())
+            if not train_actor or stop:
+                continue
+            mean = actor.action(actor.pi(feats))
+            log_std = actor.log_std
+            logp = (-0.5 * ((a_t[it] - mean) / log_std.exp()) ** 2 - log_std
+                    - 0.5 * math.log(2 * math.pi)).sum(-1)
+            ratio = (logp - lp_t[it]).exp()
+            a = adv_t[it]
+            pg = -torch.min(ratio * a, ratio.clamp(1 - cfg.clip_range,
+                                                   1 + cfg.clip_range) * a).mean()
+            bc_loss = ((mean - labels[it]) ** 2).sum(-1).mean()
+            loss = pg + bc * bc_loss
+            opt_pi.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(opt_pi.param_groups[0]["params"], cfg.max_grad_norm)
+            opt_pi.step()
+            with torch.no_grad():
+                kl = float(((ratio - 1) - (logp - lp_t[it])).mean())
+            kls.append(kl)
+            clips.append(float(((ratio - 1).abs() > cfg.clip_range).float().mean()))
+            bcs.append(bc_loss.item())
+            if kl > cfg.target_kl:
+                stop = True
+    return {"approx_kl": float(np.mean(kls)) if kls else 0.0,
+            "clip_fraction": float(np.mean(clips)) if clips else 0.0,
+            "value_loss": float(np.mean(vfs)) if vfs else 0.0,
+            "bc_loss": float(np.mean(bcs)) if bcs else 0.0,
+            "early_stop": stop}
+
+
+def _log(path: Path, record: dict[str, Any]) -> None:
+    with open(path, "a", encoding="utf-8") as f:
+        f.write(json.dumps(record) + "\n")
+
+
+__all__ = ["PPOConfig", "RolloutPlanner", "train_ppo"]
