@@ -38,15 +38,16 @@ import numbers
 import pkgutil
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from navkit.eval import interrupts, limits
-from navkit.eval.config import EvalConfig
+from navkit.eval.config import EvalConfig, ProtocolConfig
 from navkit.eval.metrics import STEP_COLUMNS, clearance_and_ttc, leg_metrics
+from navkit.planners.observation import Observation
 from navkit.scenario import Scenario
 from navkit.sim.observe import ScanHistory, build_observation
 from navkit.sim.seeding import named_stream
@@ -283,8 +284,33 @@ def _json_number(x: Any) -> Any:
     return x
 
 
-class _Trial:
-    """The state of one running trial (one simulation, one planner instance)."""
+@dataclass(frozen=True)
+class Decision:
+    """What a leg's driver sends back for an Observation: the planner's ``command``
+    (anything; checked by the leg), its decision time [s], or the ``error`` it raised."""
+
+    command: Any = None
+    seconds: float = 0.0
+    error: str | None = None
+
+
+def leg_outcome(proto: ProtocolConfig, collided: bool, goal_distance_m: float,
+                tolerance_m: float, elapsed_s: float, timeout_s: float) -> str | None:
+    """The outcome of a leg after a step, or None while it goes on (the definitions of
+    :class:`~navkit.eval.config.ProtocolConfig`): a counted contact ends it as a collision
+    (with ``on_collision = "end"``); reaching the goal is a success unless a contact came
+    first; the timeout ends it as a timeout, or as a collision after a contact."""
+    if collided and proto.on_collision == "end":
+        return "collision"
+    if goal_distance_m <= tolerance_m:
+        return "collision" if collided else "success"
+    if elapsed_s >= timeout_s - 1e-9:
+        return "collision" if collided else "timeout"
+    return None
+
+
+class Trial:
+    """The state of one running trial (one simulation; its legs one after the other)."""
 
     def __init__(self, task: TrialTask, observer: Observer | None = None):
         from navkit.sim.engine import Simulation
@@ -445,6 +471,34 @@ class _Trial:
     # -- one leg ---------------------------------------------------------------------------
 
     def run_leg(self, planner: Any, leg: int, restarted: bool) -> LegResult:
+        """Drive leg ``leg`` with ``planner`` (reset at the leg's start, asked at every
+        decision of :meth:`leg_steps`, its errors failing the leg)."""
+        goal = self.goals[leg % len(self.goals)]
+        reset_error = None
+        try:
+            limits.reset(planner, self.spec, goal.copy(), seed=leg_seed(self.seq, leg))
+        except Exception as exc:  # noqa: BLE001 - a planner's failure is the leg's outcome
+            reset_error = f"planner reset failed: {_error_text(exc)}"
+        steps = self.leg_steps(leg, restarted, reset_error)
+        try:
+            obs = next(steps)
+            while True:
+                tic = time.perf_counter()
+                try:
+                    cmd = limits.act(planner, obs)
+                    decision = Decision(cmd, time.perf_counter() - tic)
+                except Exception as exc:  # noqa: BLE001
+                    decision = Decision(error=f"planner raised {_error_text(exc)}")
+                obs = steps.send(decision)
+        except StopIteration as stop:
+            return stop.value
+
+    def leg_steps(self, leg: int, restarted: bool, reset_error: str | None = None
+                  ) -> Generator[Observation, Decision, LegResult]:
+        """Leg ``leg`` as a generator: it yields the Observation of each decision, takes the
+        :class:`Decision` sent back, and returns the leg's :class:`LegResult` (the value of
+        its ``StopIteration``). The one leg loop of the evaluation, the training trials and
+        the gymnasium environment (:mod:`navkit.learning.env`)."""
         proto = self.proto
         goal_index = leg % len(self.goals)
         goal = self.goals[goal_index]
@@ -488,10 +542,8 @@ class _Trial:
         subgoal = path[-1]
         cmd = None
         k = 0
-        try:
-            limits.reset(planner, self.spec, goal.copy(), seed=leg_seed(self.seq, leg))
-        except Exception as exc:  # noqa: BLE001 - a planner's failure is the leg's outcome
-            outcome, error = "error", f"planner reset failed: {_error_text(exc)}"
+        if reset_error is not None:
+            outcome, error = "error", reset_error
         while outcome is None:
             snap = self.snap
             odom = snap.odom_pose
@@ -518,13 +570,12 @@ class _Trial:
                     angle_increment=snap.scan_angle_increment, range_min=self.range_min,
                     range_max=self.range_max, tracks_odom=self.perception.tracks_at(snap.time),
                     path=path, subgoal=subgoal, goal=goal, grid=self.robot_grid)
-                tic = time.perf_counter()
-                try:
-                    cmd = limits.act(planner, obs)
-                except Exception as exc:  # noqa: BLE001
-                    outcome, error = "error", f"planner raised {_error_text(exc)}"
+                decision = yield obs
+                if decision.error is not None:
+                    outcome, error = "error", decision.error
                     break
-                dec_s = time.perf_counter() - tic
+                cmd = decision.command
+                dec_s = decision.seconds
                 dec_ms = dec_s * 1e3
                 v_new = getattr(cmd, "v", None)
                 w_new = getattr(cmd, "w", None)
@@ -566,13 +617,9 @@ class _Trial:
                         collided = True
                         first_kind = ev.kind
                         collision_time = snap.time - t0
-            if collided and proto.on_collision == "end":
-                outcome = "collision"
-            elif math.hypot(snap.robot_pose[0] - goal[0],
-                            snap.robot_pose[1] - goal[1]) <= self.tolerance:
-                outcome = "collision" if collided else "success"
-            elif snap.time - t0 >= timeout_s - 1e-9:
-                outcome = "collision" if collided else "timeout"
+            outcome = leg_outcome(proto, collided, math.hypot(snap.robot_pose[0] - goal[0],
+                                                              snap.robot_pose[1] - goal[1]),
+                                  self.tolerance, snap.time - t0, timeout_s)
             if self.observer is not None:
                 self.observer(StepView(leg, goal, snap, self.perception.tracks_at(snap.time),
                                        path, subgoal, cmd, outcome))
@@ -647,7 +694,7 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
     legs: list[LegResult] = []
     given = planner is not None
     try:
-        trial = _Trial(task, observer)
+        trial = Trial(task, observer)
         construct_error = None
         if not given:
             cls = resolve_planner(cfg.planner, task.planner_source)
@@ -687,6 +734,6 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
     return TrialResult(task.trial, legs, time.perf_counter() - tic, None)
 
 
-__all__ = ["LegResult", "OUTCOMES", "Perception", "StepView", "TrialResult", "TrialTask",
-           "aborted_legs", "leg_seed", "load_builtin_planners", "resolve_planner",
-           "run_trial", "trial_seed"]
+__all__ = ["Decision", "LegResult", "OUTCOMES", "Perception", "StepView", "Trial",
+           "TrialResult", "TrialTask", "aborted_legs", "leg_outcome", "leg_seed",
+           "load_builtin_planners", "resolve_planner", "run_trial", "trial_seed"]

@@ -117,9 +117,9 @@ def test_collision_kinds_are_configurable():
 
 def test_restart_avoids_a_pedestrian_on_the_goal():
     p = prepared("test-still", perception=GT, goals=1)
-    from navkit.eval.protocol import _Trial
+    from navkit.eval.protocol import Trial
 
-    trial = _Trial(TrialTask(p.config, p.scenario_json, 0))
+    trial = Trial(TrialTask(p.config, p.scenario_json, 0))
     goal = trial.goals[0]
     snap = trial.snap
     peds = snap.ped_positions.copy()
@@ -132,9 +132,9 @@ def test_restart_avoids_a_pedestrian_on_the_goal():
 
 def test_restart_avoids_a_pedestrian_walking_towards_the_goal():
     p = prepared("test-still", perception=GT, goals=1)
-    from navkit.eval.protocol import _Trial
+    from navkit.eval.protocol import Trial
 
-    trial = _Trial(TrialTask(p.config, p.scenario_json, 0))
+    trial = Trial(TrialTask(p.config, p.scenario_json, 0))
     goal = trial.goals[0]
     snap = trial.snap
     peds, vel = snap.ped_positions.copy(), snap.ped_velocities.copy()
