@@ -1,4 +1,5 @@
-"""Learning commands: ``navkit train demos|cnn|drlvo|drl|all|ship`` and ``navkit bench learned``.
+"""Learning commands: ``navkit train demos|cnn|dagger|drlvo|drl|all|ship``, ``navkit bench
+learned`` and ``navkit bench train``.
 
 torch, gymnasium and stable-baselines3 are imported inside the commands, so that
 ``navkit --help`` stays instant.
@@ -15,10 +16,10 @@ import typer
 
 from navkit.cli.common import guarded, print_rows
 
-DEFAULT_OUT = Path("navkit-train")  # the same default as navkit.learning.train
+DEFAULT_OUT = Path("navkit-train")  # the same default as navkit.learning.pipeline
 
 train_app = typer.Typer(no_args_is_help=True, help="Train the learned planners (demos, CNN, "
-                        "PPO for DRL-VO and DRL), resumable; see docs/learning.md.")
+                        "DAgger, PPO for DRL-VO and DRL), resumable; see docs/learning.md.")
 
 
 def register(app: typer.Typer) -> None:
@@ -27,6 +28,10 @@ def register(app: typer.Typer) -> None:
     from navkit.cli.sim_cmds import bench_app
 
     bench_app.command("learned")(bench_learned)
+    bench_app.command("train")(bench_train_cmd)
+    from navkit.cli.eval_cmds import plot_app
+
+    plot_app.command("training")(plot_training_cmd)
 
 
 class _Progress:
@@ -72,160 +77,114 @@ class _Progress:
 
 
 _OUT = typer.Option(DEFAULT_OUT, "--out", help="working folder for data, checkpoints, logs")
-_RESUME = typer.Option(True, "--resume/--no-resume", help="continue from the checkpoints in "
-                       "--out (default) or start the stage over")
-_NETWORK = typer.Option("compact", "--network", help="compact | paper")
+_WORKERS = typer.Option(2, "--workers", min=1, help="processes for the trials")
+
+
+def _imitation(workers: int, **overrides: Any) -> Any:
+    from navkit.learning.pipeline import ImitationConfig
+
+    return ImitationConfig(workers=workers, **overrides)
+
+
+def _stage(fn: Any) -> dict[str, Any]:
+    with _Progress() as prog:
+        return guarded(lambda: fn(prog))
+
+
+def _best_line(name: str, res: dict[str, Any], out: Path) -> str:
+    best = res.get("best") or {}
+    return (f"{name}: {res.get('wall_s', 0.0):.0f} s; kept success {best.get('success')} "
+            f"on {best.get('legs')} selection legs (lobby 35); {out / name / 'best.pt'}")
 
 
 @train_app.command("demos")
-def train_demos(out: Path = _OUT,
-                episodes: int = typer.Option(240, "--episodes", min=1),
-                workers: int = typer.Option(2, "--workers", min=1),
-                ) -> None:
-    """Collect expert demonstrations (lobby, 34 pedestrians); resumes by shard."""
-    from navkit.learning.train import stage_demos
+def train_demos(out: Path = _OUT, trials: int = typer.Option(24, "--trials", min=1),
+                workers: int = _WORKERS) -> None:
+    """The teacher (rvo) drives labelled protocol trials in the training worlds."""
+    from navkit.learning.pipeline import stage_demos
 
-    with _Progress() as prog:
-        res = guarded(lambda: stage_demos(out, episodes, workers, prog))
-    typer.echo(f"demos: {res['episodes']} episodes, {res['samples']} samples, "
-               f"expert success {res['expert_success_clean']:.2f} (clean episodes), "
-               f"{res['wall_s']:.0f} s")
-
-
-def _cnn_config(network: str, epochs: int, budget_min: float | None) -> Any:
-    from navkit.learning.train import CNNConfig
-
-    return CNNConfig(network=network, epochs=epochs,
-                     time_budget_s=None if budget_min is None else budget_min * 60.0)
-
-
-def _ppo_config(network: str, steps: int, budget_min: float | None, n_envs: int,
-                n_epochs: int) -> Any:
-    from navkit.learning.train import PPOConfig
-
-    return PPOConfig(network=network, total_steps=steps, n_envs=n_envs, n_epochs=n_epochs,
-                     time_budget_s=None if budget_min is None else budget_min * 60.0)
+    res = _stage(lambda p: stage_demos(out, _imitation(workers, demo_trials=trials), p))
+    typer.echo(f"demos: {res['trials']} trials, {res['samples']} samples, teacher success "
+               f"{res['teacher_success']:.2f}, {res['wall_s']:.0f} s")
 
 
 @train_app.command("cnn")
-def train_cnn_cmd(out: Path = _OUT, network: str = _NETWORK,
-                  epochs: int = typer.Option(6, "--epochs", min=1),
-                  budget_min: float | None = typer.Option(None, "--budget-min",
-                                                          help="stop after this many minutes"),
-                  resume: bool = _RESUME) -> None:
-    """Supervised CNN on the demonstrations in --out."""
-    from navkit.learning.train import train_cnn
+def train_cnn_cmd(out: Path = _OUT, epochs: int = typer.Option(6, "--epochs", min=1),
+                  workers: int = _WORKERS) -> None:
+    """The supervised CNN on the demonstrations in --out."""
+    from navkit.learning.pipeline import stage_cnn
 
-    with _Progress() as prog:
-        res = guarded(lambda: train_cnn(out, _cnn_config(network, epochs, budget_min),
-                                        resume=resume, progress=prog, threads=1))
-    best = res["best"] or {}
-    typer.echo(f"cnn: {res['epochs_done']} epochs in {res['wall_s']:.0f} s; best epoch "
-               f"{best.get('epoch')} success {best.get('success')}; {out / 'cnn' / 'best.pt'}")
+    res = _stage(lambda p: stage_cnn(out, _imitation(workers, cnn_epochs=epochs), p))
+    typer.echo(_best_line("cnn", res, out))
 
 
 @train_app.command("dagger")
-def train_dagger_cmd(out: Path = _OUT,
-                     rounds: int = typer.Option(3, "--rounds", min=1),
-                     episodes: int = typer.Option(40, "--episodes", min=1,
-                                                  help="learner-driven episodes per round"),
-                     epochs: int = typer.Option(2, "--epochs", min=1,
-                                                help="fine-tuning epochs per round"),
-                     workers: int = typer.Option(2, "--workers", min=1,
-                                                 help="collection processes"),
-                     threads: int = typer.Option(1, "--threads", min=1,
-                                                 help="torch threads of the fine-tuning"),
-                     ) -> None:
-    """DAgger rounds on the CNN in --out: the CNN drives, the expert labels, the CNN is
-    fine-tuned; its best.pt is replaced only by a round that beats it on held-aside seeds."""
-    from navkit.learning.train import DaggerConfig, train_dagger
+def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds", min=1),
+                     trials: int = typer.Option(16, "--trials", min=1,
+                                                help="learner-driven trials per round"),
+                     workers: int = _WORKERS) -> None:
+    """DAgger rounds from the CNN in --out: the learner drives, the teacher labels."""
+    from navkit.learning.pipeline import stage_dagger
 
-    cfg = DaggerConfig(rounds=rounds, episodes=episodes, epochs=epochs)
-    with _Progress() as prog:
-        res = guarded(lambda: train_dagger(out, cfg, workers=workers, progress=prog,
-                                           threads=threads))
-    for r in res["rounds"]:
-        typer.echo(f"round {r['round']}: {r['samples']} new samples ({r['samples_total']} in "
-                   f"all), success {r['best']['success']:.2f}"
-                   f"{' (new best)' if r['replaced_best'] else ''}")
-    typer.echo(f"dagger: selected success {res['selected']['success']:.2f}; "
-               f"{out / 'cnn' / 'best.pt'}")
+    res = _stage(lambda p: stage_dagger(out, _imitation(workers, dagger_rounds=rounds,
+                                                        dagger_trials=trials), p))
+    typer.echo(_best_line("dagger", res, out))
 
 
-def _ppo(kind: str, out: Path, network: str, steps: int, budget_min: float | None,
-         n_envs: int, n_epochs: int, resume: bool) -> None:
-    from navkit.learning.train import train_ppo
+def _ppo(kind: str, out: Path, steps: int, workers: int) -> None:
+    from navkit.learning.pipeline import PipelineConfig, stage_ppo
 
-    with _Progress() as prog:
-        res = guarded(lambda: train_ppo(out, kind, _ppo_config(network, steps, budget_min,
-                                                               n_envs, n_epochs),
-                                        resume=resume, progress=prog))
-    best = res["best"] or {}
-    typer.echo(f"{kind}: {res['steps']} steps in {res['wall_s']:.0f} s; best at step "
-               f"{best.get('steps')} success {best.get('success')}; "
-               f"{out / kind / 'best.pt'}")
+    cfg = PipelineConfig(imitation=_imitation(workers), ppo={"total_steps": steps})
+    res = _stage(lambda p: stage_ppo(out, kind, cfg, p))
+    typer.echo(_best_line(kind, res, out))
 
 
-_STEPS = typer.Option(2_000_000, "--steps", min=1, help="PPO environment steps")
-_BUDGET = typer.Option(None, "--budget-min", help="stop after this many minutes")
-_NENVS = typer.Option(1, "--envs", min=1, help="parallel environments (SubprocVecEnv)")
-_EPOCHS = typer.Option(10, "--ppo-epochs", min=1, help="PPO epochs per rollout")
+_STEPS = typer.Option(300_000, "--steps", min=1, help="PPO environment steps")
 
 
 @train_app.command("drlvo")
-def train_drlvo(out: Path = _OUT, network: str = _NETWORK, steps: int = _STEPS,
-                budget_min: float | None = _BUDGET, envs: int = _NENVS,
-                ppo_epochs: int = _EPOCHS, resume: bool = _RESUME) -> None:
-    """PPO with the full DRL-VO reward, from the CNN weights."""
-    _ppo("drlvo", out, network, steps, budget_min, envs, ppo_epochs, resume)
+def train_drlvo(out: Path = _OUT, steps: int = _STEPS, workers: int = _WORKERS) -> None:
+    """PPO with the full DRL-VO reward, from the DAgger policy in --out."""
+    _ppo("drlvo", out, steps, workers)
 
 
 @train_app.command("drl")
-def train_drl(out: Path = _OUT, network: str = _NETWORK, steps: int = _STEPS,
-              budget_min: float | None = _BUDGET, envs: int = _NENVS,
-              ppo_epochs: int = _EPOCHS, resume: bool = _RESUME) -> None:
+def train_drl(out: Path = _OUT, steps: int = _STEPS, workers: int = _WORKERS) -> None:
     """PPO without the velocity-obstacle reward r_d (the DRL ablation)."""
-    _ppo("drl", out, network, steps, budget_min, envs, ppo_epochs, resume)
+    _ppo("drl", out, steps, workers)
 
 
 @train_app.command("ship")
 def train_ship(out: Path = _OUT,
                dest: Path | None = typer.Option(None, "--dest", help="default: the package's "
                                                 "weights folder")) -> None:
-    """Copy the best weights of each stage into the package, with manifest entries."""
-    from navkit.learning.train import ship
+    """Copy the kept weights of each stage into the package, with manifest entries."""
+    from navkit.learning.pipeline import ship
 
     for p in guarded(lambda: ship(out, dest=dest)):
         typer.echo(f"shipped {p}")
 
 
 @train_app.command("all")
-def train_all(out: Path = _OUT, network: str = _NETWORK,
-              episodes: int = typer.Option(240, "--episodes", min=1, help="demo episodes"),
-              workers: int = typer.Option(2, "--workers", min=1, help="demo processes"),
-              epochs: int = typer.Option(6, "--epochs", min=1, help="CNN epochs"),
-              cnn_budget_min: float | None = typer.Option(20.0, "--cnn-budget-min"),
-              dagger_rounds: int = typer.Option(0, "--dagger-rounds", min=0,
-                                                help="DAgger rounds after the CNN (0: none; "
-                                                "see docs/learning.md for what they gave)"),
+def train_all(out: Path = _OUT, workers: int = _WORKERS,
+              demo_trials: int = typer.Option(24, "--demo-trials", min=1),
+              dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
               steps: int = _STEPS,
-              ppo_budget_min: float | None = typer.Option(35.0, "--ppo-budget-min"),
-              ppo_epochs: int = _EPOCHS,
-              parallel: bool = typer.Option(True, "--parallel/--sequential",
-                                            help="train drlvo and drl at the same time"),
               do_ship: bool = typer.Option(True, "--ship/--no-ship", help="copy the weights "
-                                           "into the package when done"),
-              resume: bool = _RESUME) -> None:
-    """The whole pipeline: demos, cnn (and optional DAgger rounds; the CNN shipped then),
-    drlvo and drl, shipping."""
-    from navkit.learning.train import run_all
+                                           "into the package when done")) -> None:
+    """The whole pipeline: demos, cnn, dagger, drlvo, drl (each resumed or skipped when
+    done), then shipping; see docs/learning.md."""
+    from navkit.learning.pipeline import PipelineConfig, run_all
 
-    with _Progress() as prog:
-        times = guarded(lambda: run_all(
-            out, episodes, workers, _cnn_config(network, epochs, cnn_budget_min),
-            _ppo_config(network, steps, ppo_budget_min, 1, ppo_epochs), parallel_ppo=parallel,
-            resume=resume, progress=prog, do_ship=do_ship, dagger_rounds=dagger_rounds))
-    typer.echo("stage times: " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()))
+    cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
+                                              dagger_rounds=dagger_rounds),
+                         ppo={"total_steps": steps})
+    command = "navkit " + " ".join(sys.argv[1:])
+    res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))
+    typer.echo("stage wall times: " + ", ".join(
+        f"{k} {v['wall_s']:.0f} s" for k, v in res["stages"].items() if v["wall_s"]))
+    for p in res.get("shipped", []):
+        typer.echo(f"shipped {p}")
 
 
 def bench_learned(fmt: str = typer.Option("table", "--format", help="table | json | csv"),
@@ -245,3 +204,25 @@ def bench_learned(fmt: str = typer.Option("table", "--format", help="table | jso
     for r in rows:
         keys += [k for k in r if k not in keys]
     print_rows([{k: r.get(k, "") for k in keys} for r in rows], fmt)
+
+
+def bench_train_cmd(fmt: str = typer.Option("table", "--format", help="table | json | csv"),
+                    legs: int = typer.Option(3, "--legs", min=1, help="legs per trial"),
+                    workers: int = typer.Option(2, "--workers", min=1)) -> None:
+    """Throughput of the training stages: DAgger collection, imitation fit, PPO iterations
+    (environment steps/s with updates, update ms per sample)."""
+    from navkit.learning.bench import bench_train
+
+    rows = guarded(lambda: bench_train(legs=legs, workers=workers))
+    print_rows(rows, fmt)
+
+
+def plot_training_cmd(directory: Path = typer.Argument(..., help="a training folder (--out of "
+                                                        "navkit train)"),
+                      out: Path = typer.Option(..., "--out", help="image file "
+                                               "(.png/.pdf/.svg)")) -> None:
+    """Learning curves of every stage (success, collision, return, speed against
+    environment steps) from the logs the stages wrote."""
+    from navkit.report.training import plot_training
+
+    typer.echo(f"wrote {guarded(lambda: plot_training(directory, out))}")

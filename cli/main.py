@@ -20,6 +20,9 @@ except ImportError:  # pragma: no cover - older typer on top of click
 
 from navkit.cli import eval_cmds, learn_cmds, planner_cmds, sim_cmds, track_cmd, world_cmds
 
+#: click's Abort (Ctrl-C at a prompt); typer's vendored click keeps it outside ``exceptions``
+_ABORT = getattr(click_exc, "Abort", typer.Abort)
+
 
 class NavkitGroup(TyperGroup):
     """The top-level group: click's own usage errors are reported like navkit's
@@ -45,7 +48,7 @@ class NavkitGroup(TyperGroup):
         except click_exc.ClickException as exc:
             typer.echo(f"error: {exc.format_message()}", err=True)
             sys.exit(exc.exit_code)
-        except click_exc.Abort:
+        except _ABORT:
             typer.echo("aborted", err=True)
             sys.exit(130)
         sys.exit(rv if isinstance(rv, int) else 0)

@@ -10,11 +10,14 @@ need them):
 
 - :mod:`~navkit.learning.features`: the DRL-VO observation built from an Observation (numpy);
 - :mod:`~navkit.learning.rewards`: r_g, r_c, r_w and the velocity-obstacle heading reward r_d;
-- :mod:`~navkit.learning.networks`: the ``paper`` and ``compact`` networks (torch);
-- :mod:`~navkit.learning.env`: the gymnasium environment ``navkit/DRLVO-v0`` (and ``DRL-v0``);
-- :mod:`~navkit.learning.expert`: the privileged demonstrator planner;
-- :mod:`~navkit.learning.demos`, :mod:`~navkit.learning.train`: demonstrations, supervised
-  training, PPO fine-tuning;
+- :mod:`~navkit.learning.networks`: the ``cpu``, ``compact`` and ``paper`` networks (torch);
+- :mod:`~navkit.learning.env`: the gymnasium environment ``navkit/DRLVO-v0`` (and ``DRL-v0``),
+  an adapter over the evaluation protocol's legs;
+- :mod:`~navkit.learning.expert`: a sampling-based demonstrator planner (``expert``);
+- :mod:`~navkit.learning.demos`: labelled samples and their storage;
+- :mod:`~navkit.learning.imitation`: teacher-labelled protocol trials, fitting, selection;
+- :mod:`~navkit.learning.ppo`: PPO with a decaying imitation term;
+- :mod:`~navkit.learning.pipeline`: the stages of ``navkit train all`` and shipping;
 - :mod:`~navkit.learning.weights`: the shipped weights and their manifest;
 - :mod:`~navkit.learning.bench`: inference and environment throughput.
 

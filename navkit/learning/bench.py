@@ -2,13 +2,19 @@
 
 Rows (printed, never asserted; measured in one run on this machine):
 
-- ``compact`` inference, batch 1, one torch thread, batch norms folded (as the planner runs);
+- ``cpu`` and ``compact`` inference, batch 1, one torch thread, batch norms folded (as the
+  planner runs);
 - ``paper`` inference, batch 1, two torch threads, in float32 and in bfloat16 (the planners'
   ``precision="bfloat16"``: :func:`~navkit.learning.networks.for_inference`, bfloat16 weights
   traced and frozen with TorchScript, AMX / AVX512-BF16 kernels where the CPU has them);
 - the full planner decision (features from an Observation + compact network), one thread;
-- training-environment steps per second, DRL-VO observation and reward included, with a
-  random policy: one process, and ``workers`` processes in a SubprocVecEnv (all cores).
+- training-environment steps per second (protocol legs with MHT, DRL-VO observation and
+  reward included, a random policy): one process, and ``workers`` processes in a
+  SubprocVecEnv (all cores).
+
+``navkit bench train`` (:func:`bench_train`) measures the training stages themselves: the
+labelled collection and the fit of the imitation stages, and PPO iterations with their
+updates (environment steps per second over rollout + update, ms per sample of an update).
 
 Each row carries the target of issue 6 and, as a baseline measured in the same run, a plain
 numpy matrix product of the same FLOP count as the network (``vs_numpy_matmul``: how many
@@ -17,6 +23,7 @@ such products fit in one forward pass; lower is better).
 
 from __future__ import annotations
 
+import json
 import time
 from typing import Any
 
@@ -40,14 +47,14 @@ def _flops(model: Any) -> float:
     total = [0.0]
 
     def hook(mod: Any, inp: Any, out: Any) -> None:
-        if isinstance(mod, nn.Conv2d):
-            k = mod.kernel_size[0] * mod.kernel_size[1] * mod.in_channels // mod.groups
+        if isinstance(mod, (nn.Conv1d, nn.Conv2d)):
+            k = int(np.prod(mod.kernel_size)) * mod.in_channels // mod.groups
             total[0] += 2.0 * k * out.numel()
         elif isinstance(mod, nn.Linear):
             total[0] += 2.0 * mod.in_features * mod.out_features
 
     hs = [m.register_forward_hook(hook) for m in model.modules()
-          if isinstance(m, (nn.Conv2d, nn.Linear))]
+          if isinstance(m, (nn.Conv1d, nn.Conv2d, nn.Linear))]
     with torch.no_grad():
         model(torch.zeros(1, 19202))
     for h in hs:
@@ -86,7 +93,7 @@ def bench_inference(network: str, threads: int, repeats: int = 50,
         base = _matmul_s(flops, repeats)
     finally:
         torch.set_num_threads(old)
-    target = 3.0 if network == "compact" else 25.0
+    target = 25.0 if network == "paper" else 3.0
     from navkit.learning.networks import cpu_capability
 
     return {"what": f"{network} inference ({precision})", "cpu": cpu_capability(),
@@ -101,25 +108,23 @@ def bench_planner_decision(repeats: int = 50) -> dict[str, Any]:
     import torch
 
     from navkit.learning.env import DRLVOEnv
-    from navkit.learning.policies import DRLVOPlanner, default_weights
+    from navkit.learning.policies import DRLVOPlanner
 
     old = torch.get_num_threads()
     env = DRLVOEnv()
     env.reset(seed=0)
     for _ in range(10):
         env.step(np.array([0.0, 0.0]))
-    kind = "drlvo" if default_weights("drlvo", "compact").exists() else "cnn"
-    from navkit.learning.policies import CNNPlanner
-
-    planner = DRLVOPlanner() if kind == "drlvo" else CNNPlanner()
     try:
-        planner.reset(env.robot_spec, env.goal_, seed=0)
+        planner = DRLVOPlanner()
+        planner.reset(env.spec_, env.trial_.goals[env.leg_], seed=0)
     except Exception as exc:  # no shipped weights
         torch.set_num_threads(old)
         return {"what": "planner decision", "error": str(exc)}
     obs = env.observation_
     s = _time(lambda: planner.act(obs), repeats)
     torch.set_num_threads(old)
+    kind = f"drlvo ({planner.params.network})"
     return {"what": f"{kind} planner decision (features + network)", "threads": 1, "batch": 1,
             "ms": round(s * 1e3, 3), "target_ms": 3.0, "meets_target": bool(s * 1e3 <= 3.0)}
 
@@ -160,7 +165,8 @@ def bench_env(steps: int = 2000, workers: int = 1, peds: int = 34) -> dict[str, 
 def bench_learned(repeats: int = 50, env_steps: int = 2000, workers: int = 2) -> list[dict]:
     """Every row of ``navkit bench learned``."""
     slow = max(3, repeats // 10)
-    rows = [bench_inference("compact", 1, repeats), bench_inference("paper", 2, slow),
+    rows = [bench_inference("cpu", 1, repeats), bench_inference("compact", 1, repeats),
+            bench_inference("paper", 2, slow),
             bench_inference("paper", 2, slow, "bfloat16"),
             bench_planner_decision(repeats), bench_env(env_steps, 1)]
     if workers > 1:
@@ -169,3 +175,51 @@ def bench_learned(repeats: int = 50, env_steps: int = 2000, workers: int = 2) ->
 
 
 __all__ = ["bench_env", "bench_inference", "bench_learned", "bench_planner_decision"]
+
+
+def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
+    """Rows of ``navkit bench train``: throughput of each training stage, measured on short
+    real runs in a temporary folder (the shipped drlvo weights as the learner)."""
+    import tempfile
+    from pathlib import Path
+
+    from navkit.learning.imitation import FitConfig, collect, fit_policy, shard_files
+    from navkit.learning.imitation import training_trials as trials
+    from navkit.learning.policies import DRLVOPlanner
+    from navkit.learning.ppo import PPOConfig, train_ppo
+
+    weights = DRLVOPlanner()._weights_path()
+    rows: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        t = time.perf_counter()
+        meta = collect(root / "collect", trials(workers, 0, legs), str(weights), 0.0, workers)
+        wall = time.perf_counter() - t
+        rows.append({"stage": "dagger collection (learner drives, rvo labels)",
+                     "workers": workers, "env_steps": meta["samples"],
+                     "env_steps_per_s": round(meta["samples"] / wall, 1),
+                     "update_ms_per_sample": None})
+        files = shard_files(root / "collect")
+        fit = FitConfig(epochs=1, batch_size=256)
+        t = time.perf_counter()
+        state = fit_policy(root / "fit", files, fit, "cnn", threads=1)
+        wall = time.perf_counter() - t
+        rows.append({"stage": "imitation fit (one thread, batch 256)", "workers": 1,
+                     "env_steps": None, "env_steps_per_s": None,
+                     "update_ms_per_sample": round(1e3 * wall / state["samples"], 3)})
+        cfg = PPOConfig(total_steps=1, legs_per_trial=legs, trials_per_iter=workers,
+                        workers=workers, select_every=10**6, critic_warmup_iters=0,
+                        select_trials=1, select_goals=1)
+        cfg.total_steps = 2 * workers * legs * 200
+        train_ppo(root, "drlvo", weights, cfg, init_score={"success": 0.0,
+                                                           "collision_static": 1.0})
+        lines = (root / "drlvo" / "log.jsonl").read_text().splitlines()
+        log = [r for r in map(json.loads, lines) if r["event"] == "iteration"]
+        last = log[-1]  # the first iteration also pays for starting the worker pool
+        rows.append({"stage": "ppo iteration (rollout + update)", "workers": workers,
+                     "env_steps": last["steps"] - (log[-2]["steps"] if len(log) > 1 else 0),
+                     "env_steps_per_s": round(last["env_steps_per_s"], 1),
+                     "update_ms_per_sample": round(last["update_ms_per_sample"], 3),
+                     "target_env_steps_per_s": 300.0,
+                     "meets_target": bool(last["env_steps_per_s"] >= 300.0)})
+    return rows

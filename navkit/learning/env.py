@@ -1,39 +1,35 @@
-"""A gymnasium environment for DRL-VO training over navkit's simulation.
+"""A gymnasium environment for DRL-VO and DRL: a thin adapter over the protocol's legs.
 
-Registered ids (on import of this module, or of :mod:`navkit.learning.env` through
-``gymnasium.make("navkit/DRLVO-v0")`` which imports it):
+Registered ids (on import of this module, or through ``gymnasium.make("navkit/DRLVO-v0")``,
+which imports it):
 
 - ``navkit/DRLVO-v0``: the full DRL-VO reward (r_g + r_c + r_w + r_d);
 - ``navkit/DRL-v0``: the paper's DRL ablation, without r_d.
 
-The task is the original training setup (Xie & Dames, T-RO 2023, Sec. V-A): the lobby with 34
-pedestrians; each episode puts the robot at a random free pose and gives it a random goal
-4.2-7 m away, both with 0.8 m clearance from the static map, inside the area of the world's
-goal sequence (the crowded part of the map). The episode ends at the goal (0.3 m), at a
-collision (a contact reported by the simulation or a scan return within d_r = 0.3 m: every
-beam counts, not one as in the original's training code), or after 512 steps (25.6 s at
-20 Hz, truncated, r_g = -20).
+An episode is one leg of a protocol trial (:meth:`navkit.eval.protocol.Trial.leg_steps`, the
+loop the evaluation runs): the same simulation, perception (MHT at 10 Hz by default), global
+path, sub-goal, timeout and outcome (:func:`~navkit.eval.protocol.leg_outcome`). It ends on a
+contact (terminated, r = -20), at the goal (terminated, +20) or at the protocol's timeout
+(truncated, -20). ``reset(seed=s)`` starts a new trial in ``world`` with ``peds`` pedestrians
+(an int, or a (low, high) range drawn from the seed) and a random goal sequence drawn from
+``s`` (:func:`navkit.learning.imitation.random_goal_sequence`; ``random_goals=False`` keeps the
+world's own sequence); ``reset()`` without a seed goes on with the next leg of the running
+trial, from where the robot is after a success or put down at the failed leg's goal after a
+failure, as in the protocol.
 
-Each step is one simulation step (dt = 0.05 s, the lidar's 20 Hz). The action a in [-1, 1]^2
-maps to ``v = (a0 + 1) / 2 * v_max`` and ``w = a1 * w_max`` (0.25 (a0 + 1) and 2 a1 for the
-Turtlebot2). The observation is the flat DRL-VO vector of :mod:`navkit.learning.features`
-(19202 values in [-1, 1]), built from the same :class:`~navkit.planners.observation.Observation`
-that a planner receives (:func:`navkit.sim.observe.build_observation`); the environment also
-exposes that Observation as :attr:`DRLVOEnv.observation_`, so any navkit Planner can drive it
-(the expert demonstrations and the evaluation of checkpoints use this).
-
-Pedestrian perception (``perception``): ``"ground-truth"`` (default, as in the original
-training, which read the crowd simulator's agents) restricted to the camera's field of view
-(``ped_fov_deg`` = 90 deg, up to ``ped_range`` = 20 m, no occlusion), so that training sees the
-pedestrians that a deployed camera would; or a tracker name (``"mht"``, ``"gnn"``) fed by the
-simulated camera detector.
+Each step is one decision (every simulation step: 20 Hz, the lidar's rate). The action
+a in [-1, 1]^2 maps to ``v = (a0 + 1) / 2 * v_max`` and ``w = a1 * w_max`` (0.25 (a0 + 1) and
+2 a1 for the Turtlebot2). The observation is the flat DRL-VO vector of
+:mod:`navkit.learning.features` (19202 values in [-1, 1]) of the Observation that a planner
+would receive, exposed as :attr:`DRLVOEnv.observation_`. The reward is
+:func:`~navkit.learning.rewards.step_reward` per step and
+:func:`~navkit.learning.rewards.leg_end_reward` at the leg's end, with
+:func:`~navkit.learning.rewards.protocol_reward_config`. When a leg ends the returned
+observation is that of the last decision (the leg's final state is not a decision point).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -41,34 +37,11 @@ import numpy as np
 from gymnasium import spaces
 
 from navkit.learning.features import FeatureConfig, drlvo_features
-from navkit.learning.rewards import RewardConfig, drlvo_reward
-from navkit.planners.observation import Observation
-from navkit.scenario import Scenario
-from navkit.sim.engine import Simulation, Snapshot
-from navkit.sim.observe import ScanHistory, build_observation, tracks_in_robot_frame
-from navkit.tracking.tracks import Tracks
-from navkit.world.pure_pursuit import PurePursuit
+from navkit.learning.rewards import leg_end_reward, protocol_reward_config, step_reward
+from navkit.planners.base import Command
 
 ENV_ID = "navkit/DRLVO-v0"
 DRL_ENV_ID = "navkit/DRL-v0"
-
-
-@dataclass(frozen=True)
-class TaskConfig:
-    """The episode distribution (the original training task by default)."""
-
-    world: str = "lobby"
-    peds: int = 34
-    max_steps: int = 512
-    goal_min: float = 4.2
-    goal_max: float = 7.0
-    clearance: float = 0.8
-    region_margin: float = 1.0
-    warmup_steps: int = 20
-    perception: str = "ground-truth"
-    ped_fov_deg: float | None = 90.0
-    ped_range: float = 20.0
-    lookahead: float = 2.0
 
 
 def action_to_command(action: np.ndarray, v_max: float, w_max: float) -> tuple[float, float]:
@@ -84,212 +57,104 @@ def command_to_action(v: float, w: float, v_max: float, w_max: float) -> np.ndar
 
 
 class DRLVOEnv(gym.Env):
-    """DRL-VO training environment (see the module docstring).
+    """DRL-VO training environment over protocol legs (see the module docstring).
 
-    ``reward`` and ``features`` accept a config object or a dict of overrides; ``task``
-    likewise (or keyword overrides ``peds=25``...). ``heading_reward`` False gives the DRL
-    ablation.
+    ``world``: a training world; ``peds``: crowd size or (low, high); ``legs``: legs per trial
+    before ``reset()`` starts a new trial by itself; ``heading_reward`` False gives the DRL
+    ablation; ``perception``: ``mht``, ``gnn`` or ``ground-truth``.
     """
 
     metadata = {"render_modes": []}
 
-    def __init__(self, task: TaskConfig | dict | None = None,
-                 reward: RewardConfig | dict | None = None,
-                 features: FeatureConfig | dict | None = None,
-                 heading_reward: bool | None = None, scenario: Scenario | None = None,
-                 **task_overrides: Any):
+    def __init__(self, world: str = "lobby", peds: int | tuple[int, int] = 34, legs: int = 10,
+                 heading_reward: bool = True, perception: str = "mht",
+                 random_goals: bool = True):
         super().__init__()
-        base = task if isinstance(task, TaskConfig) else TaskConfig(**(task or {}))
-        if task_overrides:
-            base = TaskConfig(**{**base.__dict__, **task_overrides})
-        self.task = base
-        rc = reward if isinstance(reward, RewardConfig) else RewardConfig(**(reward or {}))
-        if heading_reward is not None:
-            rc = RewardConfig(**{**rc.to_dict(), "use_heading": bool(heading_reward)})
-        self.reward_config = rc
-        fc = features if isinstance(features, FeatureConfig) else FeatureConfig(
-            **(features or {}))
-        self.feature_config = fc
-        if scenario is None:
-            from navkit.world.catalog import load_world
-
-            scenario = load_world(base.world)
-        self.scenario = scenario
-        self.sim = Simulation(scenario, peds=base.peds, seed=0)
-        self.robot_spec = self.sim.robot_spec
-        self.observation_space = spaces.Box(-1.0, 1.0, (fc.flat_size,), dtype=np.float32)
+        if perception not in ("mht", "gnn", "ground-truth"):
+            raise ValueError(f"unknown perception {perception!r}; known: mht, gnn, "
+                             "ground-truth")
+        self.world, self.peds, self.legs = world, peds, int(legs)
+        self.perception, self.random_goals = perception, bool(random_goals)
+        self.reward_config = protocol_reward_config(heading_reward)
+        self.feature_config = FeatureConfig()
+        self.observation_space = spaces.Box(-1.0, 1.0, (self.feature_config.flat_size,),
+                                            dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-        self._free = self._free_cells()
-        self._detector = None
-        self._tracker = None
-        if base.perception != "ground-truth":
-            from navkit.sensors.detector import make_detector
-            from navkit.tracking.base import make_tracker
+        self.trial_: Any = None
+        self.observation_: Any = None
 
-            self._detector = make_detector("camera")
-            self._tracker = make_tracker(base.perception)
-        self.observation_: Observation | None = None
-        self.snapshot_: Snapshot | None = None
+    # --- the trial behind the episodes ---------------------------------------------------
+    def _new_trial(self, seed: int) -> None:
+        from navkit.eval.protocol import Trial
+        from navkit.learning.imitation import TrialSpec, trial_task
 
-    # --- episode sampling -------------------------------------------------------------
-    def _free_cells(self) -> np.ndarray:
-        grid = self.sim.grid
-        goals = np.asarray(self.scenario.goals, dtype=float)
-        lo = goals.min(axis=0) - self.task.region_margin
-        hi = goals.max(axis=0) + self.task.region_margin
-        ii, jj = np.nonzero(grid.clearance >= self.task.clearance)
-        xs = grid.origin[0] + (jj + 0.5) * grid.resolution
-        ys = grid.origin[1] + (ii + 0.5) * grid.resolution
-        keep = (xs >= lo[0]) & (xs <= hi[0]) & (ys >= lo[1]) & (ys <= hi[1])
-        pts = np.stack([xs[keep], ys[keep]], axis=1)
-        if pts.shape[0] == 0:
-            raise ValueError(f"world {self.scenario.name!r} has no free cell with "
-                             f"{self.task.clearance} m clearance near its goals")
-        return pts
+        peds = self.peds
+        if not isinstance(peds, int):
+            lo, hi = peds
+            peds = int(np.random.default_rng([seed, 2]).integers(lo, hi + 1))
+        task = trial_task(TrialSpec(self.world, peds, self.legs, seed),
+                          random_goals=self.random_goals)
+        task = task.__class__(task.config.model_copy(update={"perception": self.perception}),
+                              task.scenario_json, task.trial)
+        self.trial_ = Trial(task)
+        self.leg_ = -1
+        self.failed_ = False
+        self.spec_ = self.trial_.spec
 
-    def _sample_task(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray,
-                                                              np.ndarray]:
-        inflation = self.robot_spec.radius + 0.05
-        for _ in range(200):
-            start = self._free[rng.integers(len(self._free))]
-            d = np.hypot(*(self._free - start).T)
-            cand = np.flatnonzero((d >= self.task.goal_min) & (d <= self.task.goal_max))
-            if cand.shape[0] == 0:
-                continue
-            goal = self._free[cand[rng.integers(cand.shape[0])]]
-            path = self.sim.grid.plan((start[0], start[1]), (goal[0], goal[1]), inflation)
-            if path is None:
-                continue
-            heading = rng.uniform(-math.pi, math.pi)
-            return np.array([start[0], start[1], heading]), goal.copy(), path
-        raise RuntimeError(f"no start/goal pair {self.task.goal_min}-{self.task.goal_max} m "
-                           f"apart with a path found in {self.scenario.name!r}")
+    def _start_leg(self) -> np.ndarray:
+        self.leg_ += 1
+        if self.failed_:
+            self.trial_.restart(self.leg_ - 1)
+        self._steps = self.trial_.leg_steps(self.leg_, self.failed_)
+        self.observation_ = next(self._steps)
+        self._goal_distance = float(np.hypot(*self.observation_.goal))
+        return self._features()
 
-    # --- perception -------------------------------------------------------------------
-    def _tracks(self, snap: Snapshot) -> Tracks:
-        if self._tracker is not None:
-            assert self._detector is not None
-            det = self._detector.detect(snap.robot_pose, snap.ped_positions, snap.ped_radius,
-                                        self.sim.static_map, self.sim.rng("detector"),
-                                        time=snap.time, odom_pose=snap.odom_pose,
-                                        ped_ids=snap.ped_ids)
-            return self._tracker.update(det, snap.time)
-        pos, vel, ids = snap.ped_positions, snap.ped_velocities, snap.ped_ids
-        if len(ids) and self.task.ped_fov_deg is not None:
-            x, y, th = snap.robot_pose
-            dx, dy = pos[:, 0] - x, pos[:, 1] - y
-            r = np.hypot(dx, dy)
-            bearing = (np.arctan2(dy, dx) - th + math.pi) % (2 * math.pi) - math.pi
-            keep = (np.abs(bearing) <= 0.5 * math.radians(self.task.ped_fov_deg)) \
-                & (r <= self.task.ped_range)
-            pos, vel, ids = pos[keep], vel[keep], ids[keep]
-        n = len(ids)
-        cov = np.zeros((n, 4, 4))
-        cov[:, 0, 0] = cov[:, 1, 1] = cov[:, 2, 2] = cov[:, 3, 3] = 1e-4
-        return Tracks(np.asarray(ids, dtype=np.int64), np.array(pos, dtype=float),
-                      np.array(vel, dtype=float), cov, np.zeros(n))
+    def _features(self) -> np.ndarray:
+        return drlvo_features(self.observation_, self.feature_config).flat()
 
-    def privileged_observation(self) -> Observation:
-        """The current Observation with *every* pedestrian's true position and velocity as
-        its tracks (the expert's view; the learner's view is :attr:`observation_`)."""
-        if self.observation_ is None or self.snapshot_ is None:
-            raise RuntimeError("call reset() first")
-        snap = self.snapshot_
-        n = len(snap.ped_ids)
-        cov = np.zeros((n, 4, 4))
-        cov[:, 0, 0] = cov[:, 1, 1] = cov[:, 2, 2] = cov[:, 3, 3] = 1e-4
-        truth = Tracks(np.asarray(snap.ped_ids, dtype=np.int64), np.array(snap.ped_positions),
-                       np.array(snap.ped_velocities), cov, np.zeros(n))
-        return dataclasses.replace(self.observation_,
-                                   tracks=tracks_in_robot_frame(truth, snap.robot_pose))
-
-    def _observe(self, snap: Snapshot) -> Observation:
-        self._history.push(snap.scan)
-        odom = snap.odom_pose
-        subgoal = self._pursuit.subgoal(float(odom[0]), float(odom[1]))
-        lidar = self.sim.lidar.config
-        return build_observation(
-            time=snap.time, step=snap.step, dt=self.sim.dt, robot=self.robot_spec,
-            twist=snap.robot_twist, odom_pose=odom, history=self._history,
-            angle_min=snap.scan_angle_min, angle_increment=snap.scan_angle_increment,
-            range_min=lidar.range_min, range_max=lidar.range_max,
-            tracks_odom=self._tracks(snap), path=self.path_, subgoal=subgoal, goal=self.goal_,
-            grid=self.sim.grid)
-
-    # --- gymnasium API ------------------------------------------------------------------
+    # --- gymnasium API ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        rng = self.np_random
-        start, goal, path = self._sample_task(rng)
-        self.sim = Simulation(self.scenario, peds=self.task.peds,
-                              seed=int(rng.integers(2 ** 31 - 1)))
-        snap = self.sim.reset(robot_pose=(float(start[0]), float(start[1]), float(start[2])))
-        for _ in range(self.task.warmup_steps):  # let the crowd settle around the robot
-            snap = self.sim.step(0.0, 0.0)
-        self.start_ = start
-        self.goal_ = goal
-        self.path_ = path
-        self._pursuit = PurePursuit(path, self.task.lookahead)
-        self._history = ScanHistory(self.feature_config.n_scans)
-        if self._tracker is not None:
-            self._tracker.reset()
-            if self._detector is not None:
-                self._detector.reset()
-        self.steps_ = 0
-        self._dist_hist = [self._goal_distance(snap)]
-        self.snapshot_ = snap
-        self.observation_ = self._observe(snap)
-        return self._features(), {"goal": goal.copy(), "start": start.copy(),
-                                  "path_length": float(np.sum(np.hypot(*np.diff(path, axis=0).T)))}
-
-    def _goal_distance(self, snap: Snapshot) -> float:
-        p = snap.robot_pose
-        return float(math.hypot(self.goal_[0] - p[0], self.goal_[1] - p[1]))
-
-    def _features(self) -> np.ndarray:
-        assert self.observation_ is not None
-        return drlvo_features(self.observation_, self.feature_config).flat()
+        if seed is not None or self.trial_ is None or self.leg_ + 1 >= self.legs:
+            self._new_trial(int(self.np_random.integers(2**31 - 1)) if seed is None
+                            else int(seed))
+        obs = self._start_leg()
+        return obs, {"leg": self.leg_, "goal_distance": self._goal_distance}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        from navkit.eval.protocol import Decision
+
         if self.observation_ is None:
             raise RuntimeError("call reset() before step()")
-        spec = self.robot_spec
-        v, w = action_to_command(action, spec.v_max, spec.w_max)
-        snap = self.sim.step(v, w)
-        self.steps_ += 1
-        self.snapshot_ = snap
-        obs = self._observe(snap)
+        v, w = action_to_command(action, self.spec_.v_max, self.spec_.w_max)
+        try:
+            obs = self._steps.send(Decision(Command(v, w)))
+        except StopIteration as stop:
+            leg = stop.value
+            self.failed_ = leg.outcome != "success"
+            reward = leg_end_reward(leg.outcome, self.reward_config)
+            info = {"outcome": leg.outcome, "is_success": leg.outcome == "success",
+                    "collision_kind": leg.metrics.get("collision_kind"), "v": v, "w": w}
+            self.observation_ = None if leg.outcome == "error" else self.observation_
+            features = (self._features() if self.observation_ is not None
+                        else np.zeros(self.observation_space.shape, np.float32))
+            truncated = leg.outcome == "timeout"
+            return features, float(reward), not truncated, truncated, info
+        terms = step_reward(self._goal_distance, obs, self.reward_config)
+        self._goal_distance = float(np.hypot(*obs.goal))
         self.observation_ = obs
-        rc = self.reward_config
-        dist = self._goal_distance(snap)
-        self._dist_hist.append(dist)
-        k = min(rc.progress_window, len(self._dist_hist) - 1)
-        progress = self._dist_hist[-1 - k] - dist
-        if len(self._dist_hist) > rc.progress_window + 1:
-            self._dist_hist.pop(0)
-        finite = snap.scan[np.isfinite(snap.scan)]
-        nearest = float(finite.min()) if finite.size else math.inf
-        collided = bool(snap.collisions) or snap.in_contact or nearest <= rc.collision_distance
-        reached = dist < rc.goal_tolerance and not collided
-        timed_out = not (reached or collided) and self.steps_ >= self.task.max_steps
-        terms = drlvo_reward(progress=progress, reached=reached, timed_out=timed_out,
-                             nearest=nearest, collided=collided, w=float(snap.robot_twist[1]),
-                             ped_positions=obs.tracks.positions,
-                             ped_velocities=obs.tracks.velocities,
-                             speed=float(snap.robot_twist[0]), subgoal=obs.subgoal, config=rc)
-        info: dict[str, Any] = {"is_success": reached, "collision": collided,
-                                "timeout": timed_out, "distance": dist,
-                                "v": float(snap.robot_twist[0]),
-                                "w": float(snap.robot_twist[1]), **terms.as_dict()}
-        return self._features(), float(terms.total), reached or collided, timed_out, info
+        info = {"outcome": None, "is_success": False, "v": v, "w": w, **terms.as_dict()}
+        return self._features(), float(terms.total), False, False, info
 
     def close(self) -> None:
         self.observation_ = None
+        self.trial_ = None
 
 
 def make_env(heading_reward: bool = True, **kwargs: Any) -> DRLVOEnv:
-    """A :class:`DRLVOEnv` (a picklable factory for SubprocVecEnv via functools.partial)."""
+    """A :class:`DRLVOEnv` (a picklable factory for vectorised environments)."""
     return DRLVOEnv(heading_reward=heading_reward, **kwargs)
 
 
@@ -302,5 +167,5 @@ def _register() -> None:
 
 _register()
 
-__all__ = ["DRL_ENV_ID", "DRLVOEnv", "ENV_ID", "TaskConfig", "action_to_command",
-           "command_to_action", "make_env"]
+__all__ = ["DRL_ENV_ID", "DRLVOEnv", "ENV_ID", "action_to_command", "command_to_action",
+           "make_env"]

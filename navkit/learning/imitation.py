@@ -274,6 +274,23 @@ def shard_files(out_dir: Path) -> list[Path]:
 # --------------------------------------------------------------------------- fitting
 
 
+def load_state(path: Path) -> Any:
+    """A training checkpoint written by this module or :mod:`navkit.learning.ppo` (tensors in
+    plain containers), read with ``torch.load(weights_only=True)``: nothing in it can run
+    code. Raises :class:`~navkit.learning.policies.WeightsError` naming the file otherwise."""
+    import torch
+
+    from navkit.learning.policies import WeightsError
+
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for foreign or damaged files
+        raise WeightsError(f"training checkpoint {path} is not a weights-only state dict "
+                           f"(refused, nothing of it was run): {type(exc).__name__}: "
+                           f"{str(exc).splitlines()[0][:160]}") from exc
+
+
+
 @dataclass
 class FitConfig:
     """Supervised regression of the teacher's normalised actions (MSE)."""
@@ -316,7 +333,7 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
         model.load_state_dict(last.state_dict())
         opt_path = stage / "optimizer.pt"
         if opt_path.exists():
-            opt.load_state_dict(torch.load(opt_path, map_location="cpu", weights_only=True))
+            opt.load_state_dict(load_state(opt_path))
     elif init is not None:
         start, _, _ = load_policy(init, check_manifest=False)
         model.load_state_dict(start.state_dict(), strict=False)
@@ -366,12 +383,12 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
 # --------------------------------------------------------------------------- selection
 
 
-def _scored_trial(job: tuple[str, dict[str, Any], int, int]) -> list[dict[str, Any]]:
+def _scored_trial(job: tuple[str, dict[str, Any], int, int, int]) -> list[dict[str, Any]]:
     from navkit.eval.protocol import run_trial
     from navkit.learning.policies import planner_class
 
-    kind, params, peds, trial = job
-    spec = TrialSpec("lobby", peds, 25, SELECT_SEED + trial)
+    kind, params, peds, goals, trial = job
+    spec = TrialSpec("lobby", peds, goals, SELECT_SEED + trial)
     task = trial_task(spec, planner=kind, params=params, random_goals=False)
     planner = planner_class(kind)(params)
     res = run_trial(task, planner=planner)
@@ -380,16 +397,17 @@ def _scored_trial(job: tuple[str, dict[str, Any], int, int]) -> list[dict[str, A
 
 
 def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
-                   workers: int = 2) -> dict[str, Any]:
+                   workers: int = 2, goals: int = 25) -> dict[str, Any]:
     """Success, collision (pedestrian, static) and timeout rates of a weight file on protocol
-    trials of the lobby's 25-goal sequence at ``peds`` pedestrians, MHT, seeds from
+    trials of the lobby's goal sequence (its first ``goals``) at ``peds`` pedestrians, MHT,
+    seeds from
     ``SELECT_SEED`` on (disjoint from training and from the reported seed 0)."""
     from navkit.learning.policies import load_policy
 
     _, _, info = load_policy(weights, check_manifest=False)
     params = {"weights": str(weights), "network": info["network"], "threads": 1}
     legs: list[dict[str, Any]] = []
-    _pool_map(_scored_trial, [(kind, params, peds, t) for t in range(trials)], workers,
+    _pool_map(_scored_trial, [(kind, params, peds, goals, t) for t in range(trials)], workers,
               legs.extend)
     n = max(1, len(legs))
     speeds = [leg["speed"] for leg in legs if leg["speed"] is not None]
@@ -411,5 +429,6 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
 
 
 __all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "TEACHER", "TRAIN_SEED",
-           "TRAIN_WORLDS", "TrialSpec", "better", "collect", "fit_policy", "protocol_score",
+           "TRAIN_WORLDS", "TrialSpec", "better", "collect", "fit_policy", "load_state",
+           "protocol_score",
            "random_goal_sequence", "shard_files", "training_trials", "trial_task"]

@@ -69,7 +69,9 @@ class ImitationConfig:
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
     select_trials: int = 2
-    """selection trials (25 legs each) at lobby 35"""
+    """selection trials at lobby 35"""
+    select_goals: int = 25
+    """legs of a selection trial (the lobby's goal sequence)"""
     workers: int = 2
     threads: int = 1
     """torch threads of the fits (2 threads were 5x slower than 1 when the other core was
@@ -93,7 +95,7 @@ def _score(stage: Path, weights: Path, kind: str, cfg: ImitationConfig,
     if label not in cache:
         t = time.perf_counter()
         cache[label] = protocol_score(weights, kind, trials=cfg.select_trials,
-                                      workers=cfg.workers) | {
+                                      workers=cfg.workers, goals=cfg.select_goals) | {
             "file": str(weights), "score_s": time.perf_counter() - t}
         _log(stage / "log.jsonl", {"event": "select", "label": label, **cache[label]})
     return cache[label]
@@ -240,7 +242,8 @@ def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = _n
     dagger = _summary(out / "dagger")
     assert dagger is not None
     ppo = PPOConfig(**{"workers": cfg.imitation.workers, "threads": cfg.imitation.threads,
-                       "select_trials": cfg.imitation.select_trials, **cfg.ppo})
+                       "select_trials": cfg.imitation.select_trials,
+                       "select_goals": cfg.imitation.select_goals, **cfg.ppo})
     return train_ppo(out, kind, out / "dagger" / "best.pt", ppo, progress,
                      init_score=dagger["best"])
 

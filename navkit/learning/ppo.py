@@ -54,13 +54,18 @@ from navkit.learning.env import action_to_command, command_to_action
 from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.learning.imitation import (
     TEACHER,
-    _pool_map,
     better,
+    load_state,
     protocol_score,
     training_trials,
     trial_task,
 )
-from navkit.learning.rewards import RewardConfig, drlvo_reward
+from navkit.learning.rewards import (
+    RewardConfig,
+    leg_end_reward,
+    protocol_reward_config,
+    step_reward,
+)
 from navkit.planners.base import Command, Planner
 
 Progress = Callable[[float, float, str], None]
@@ -76,7 +81,7 @@ def _noop(done: float, total: float, desc: str) -> None:
 class PPOConfig:
     """PPO settings (defaults: what ``navkit train all`` runs)."""
 
-    total_steps: int = 400_000
+    total_steps: int = 300_000
     legs_per_trial: int = 10
     trials_per_iter: int = 2
     n_epochs: int = 3
@@ -95,6 +100,7 @@ class PPOConfig:
     select_every: int = 6
     """iterations between selections (2 x 25 lobby legs each)"""
     select_trials: int = 2
+    select_goals: int = 25
     workers: int = 2
     threads: int = 1
     seed: int = 0
@@ -126,22 +132,11 @@ class RolloutPlanner(Planner):
         self.buffer.current_episode = self.episodes
         self.prev_dist_: float | None = None
 
-    def _step_reward(self, obs: Any) -> float:
-        dist = float(np.hypot(*obs.goal))
-        finite = obs.scan.ranges[np.isfinite(obs.scan.ranges)]
-        terms = drlvo_reward(progress=self.prev_dist_ - dist, reached=False, timed_out=False,
-                             nearest=float(finite.min()) if finite.size else math.inf,
-                             collided=False, w=float(obs.twist[1]),
-                             ped_positions=obs.tracks.positions,
-                             ped_velocities=obs.tracks.velocities, speed=float(obs.twist[0]),
-                             subgoal=obs.subgoal, config=self.reward)
-        return terms.total
-
     def act(self, obs: Any) -> Command:
         import torch
 
         if self.prev_dist_ is not None:
-            self.rewards.append(self._step_reward(obs))
+            self.rewards.append(step_reward(self.prev_dist_, obs, self.reward).total)
             self.dones.append(False)
         self.prev_dist_ = float(np.hypot(*obs.goal))
         label = self.teacher.act(obs)
@@ -162,10 +157,7 @@ class RolloutPlanner(Planner):
         """The leg's last transition: +20 at the goal, -20 on contact or at the timeout."""
         if self.prev_dist_ is None:
             return
-        r = self.reward
-        terminal = {"success": r.goal_reward, "collision": -r.collision_penalty,
-                    "timeout": -r.timeout_penalty}.get(leg.outcome, 0.0)
-        self.rewards.append(terminal)
+        self.rewards.append(leg_end_reward(leg.outcome, self.reward))
         self.dones.append(True)
         self.prev_dist_ = None
 
@@ -181,7 +173,7 @@ def _rollout(job: tuple[str, Any, bool, str]) -> dict[str, Any]:
     torch.set_num_threads(1)
     model, _, _ = load_policy(weights, check_manifest=False)
     log_std = model.log_std.detach().numpy().copy()
-    reward = RewardConfig(use_heading=heading, collision_distance=0.0)
+    reward = protocol_reward_config(heading)
     rec = RolloutPlanner(model, log_std, resolve_planner(TEACHER)(), spec.seed, reward)
     result = run_trial(trial_task(spec), planner=rec, on_leg=rec.end_leg)
     n = len(rec.actions)
@@ -235,7 +227,7 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
     actor = ActorCritic(network, critic=True)
     if state_path.exists():
         state = json.loads(state_path.read_text())
-        actor.load_state_dict(torch.load(stage / "actor.pt", weights_only=True))
+        actor.load_state_dict(load_state(stage / "actor.pt"))
     else:
         actor.load_state_dict(start.state_dict(), strict=False)
         with torch.no_grad():
@@ -248,7 +240,7 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
                               lr=cfg.lr)
     opt_vf = torch.optim.Adam(head, lr=1e-3)
     if (stage / "opt.pt").exists():
-        saved = torch.load(stage / "opt.pt", weights_only=True)
+        saved = load_state(stage / "opt.pt")
         opt_pi.load_state_dict(saved["pi"])
         opt_vf.load_state_dict(saved["vf"])
     t0 = time.perf_counter()
@@ -264,7 +256,8 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
         if state["best"] is None and init_score is not None and state["steps"] == 0:
             s = dict(init_score)
         else:
-            s = protocol_score(path, kind, trials=cfg.select_trials, workers=cfg.workers)
+            s = protocol_score(path, kind, trials=cfg.select_trials, workers=cfg.workers,
+                               goals=cfg.select_goals)
         rec = {"event": "select", "iteration": state["iteration"], "steps": state["steps"],
                "wall_s": elapsed(), **s}
         if better(s, state["best"]):
@@ -286,7 +279,11 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
         select()
         save()
     heading = kind == "drlvo"
-    n_iters = math.ceil(cfg.total_steps / max(1, cfg.legs_per_trial * cfg.trials_per_iter * 250))
+    pool = None
+    if cfg.workers > 1:
+        import multiprocessing as mp
+
+        pool = mp.get_context("spawn").Pool(cfg.workers)  # kept: spawning costs seconds
     while state["steps"] < cfg.total_steps:
         if cfg.time_budget_s and elapsed() > cfg.time_budget_s:
             break
@@ -299,8 +296,7 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
         roll_dir = stage / "rollouts"
         roll_dir.mkdir(exist_ok=True)
         jobs = [(str(current), s, heading, str(roll_dir / f"{s.seed}.npz")) for s in specs]
-        results: list[dict[str, Any]] = []
-        _pool_map(_rollout, jobs, cfg.workers, results.append)
+        results = pool.map(_rollout, jobs) if pool is not None else [_rollout(j) for j in jobs]
         results.sort(key=lambda r: r["seed"])
         rollout_s = time.perf_counter() - tic
         files = [r["file"] for r in results]
@@ -345,10 +341,12 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
         if (it + 1) % cfg.select_every == 0:
             select()
         save()
+    if pool is not None:
+        pool.close()
+        pool.join()
     if not state["scores"] or state["scores"][-1]["steps"] != state["steps"]:
         select()
         save()
-    del n_iters
     summary = {"stage": kind, "config": asdict(cfg), "steps": state["steps"],
                "iterations": state["iteration"], "wall_s": state["wall_s"],
                "best": state["best"], "init": state["init"]}

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -228,6 +229,39 @@ def drlvo_reward(*, progress: float, reached: bool, timed_out: bool, nearest: fl
     return RewardTerms(rg, rc, rw, rd, theta_d)
 
 
+
+
+
+def protocol_reward_config(use_heading: bool = True) -> RewardConfig:
+    """The paper's constants with the protocol's collision: a contact ends the leg with
+    ``-collision_penalty`` (:func:`leg_end_reward`), so a return within d_r no longer counts
+    as one (``collision_distance`` 0); the shaping within d_m = 1.2 m stays."""
+    return RewardConfig(use_heading=use_heading, collision_distance=0.0)
+
+
+def step_reward(previous_goal_distance: float, obs: Any, config: RewardConfig) -> RewardTerms:
+    """The reward of a decision step that ended in the Observation ``obs`` (robot frame):
+    progress to the goal since ``previous_goal_distance`` [m], the nearest scan return, the
+    turn rate and forward speed of ``obs.twist``, the tracks and the sub-goal."""
+    ranges = obs.scan.ranges
+    finite = ranges[np.isfinite(ranges)]
+    return drlvo_reward(progress=previous_goal_distance - float(np.hypot(*obs.goal)),
+                        reached=False, timed_out=False,
+                        nearest=float(finite.min()) if finite.size else math.inf,
+                        collided=False, w=float(obs.twist[1]),
+                        ped_positions=obs.tracks.positions,
+                        ped_velocities=obs.tracks.velocities, speed=float(obs.twist[0]),
+                        subgoal=obs.subgoal, config=config)
+
+
+def leg_end_reward(outcome: str, config: RewardConfig) -> float:
+    """The last step's reward of a leg by its protocol outcome: r_g at the goal, the collision
+    penalty on contact, the timeout penalty at the timeout (0 for an error)."""
+    return {"success": config.goal_reward, "collision": -config.collision_penalty,
+            "timeout": -config.timeout_penalty}.get(outcome, 0.0)
+
+
 __all__ = ["DEFAULT", "RewardConfig", "RewardTerms", "angular_reward", "collision_reward",
            "desired_heading", "drlvo_reward", "free_headings", "goal_reward",
-           "heading_reward", "vo_headings"]
+           "heading_reward", "leg_end_reward", "protocol_reward_config", "step_reward",
+           "vo_headings"]

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-#: A small, fast task: few pedestrians, short episodes.
-TINY_TASK = {"peds": 4, "max_steps": 40, "warmup_steps": 2}
+#: A small, fast task: few pedestrians, two legs a trial.
+TINY_TASK = {"peds": 4, "legs": 2}
 
 
 @pytest.fixture(name="tiny_task")

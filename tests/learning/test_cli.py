@@ -37,8 +37,9 @@ def test_bench_learned_json():
 
 @pytest.mark.slow
 def test_train_demos_cli(tmp_path):
-    res = CliRunner().invoke(app, ["train", "demos", "--out", str(tmp_path), "--episodes", "1",
+    res = CliRunner().invoke(app, ["train", "demos", "--out", str(tmp_path), "--trials", "1",
                                    "--workers", "1"])
     assert res.exit_code == 0, res.output
-    assert "demos: 1 episodes" in res.output
-    assert (tmp_path / "demos" / "demos.json").exists()
+    assert "demos: 1 trials" in res.output
+    assert (tmp_path / "demos" / "collect.json").exists()
+    assert (tmp_path / "demos" / "summary.json").exists()

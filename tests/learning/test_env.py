@@ -1,4 +1,4 @@
-"""The gymnasium environment: checker, registration, action mapping, episode ends."""
+"""The gymnasium environment: checker, registration, action mapping, legs as episodes."""
 
 from __future__ import annotations
 
@@ -49,102 +49,68 @@ def test_action_mapping_round_trip():
             pytest.approx((v, w), abs=1e-6)
 
 
-def test_reset_is_seeded_and_task_sane(tiny_task):
+def test_reset_is_seeded_and_draws_a_new_goal_sequence(tiny_task):
     env = DRLVOEnv(**tiny_task)
-    a, info = env.reset(seed=3)
-    b, info2 = env.reset(seed=3)
+    a, _ = env.reset(seed=3)
+    goals3 = env.trial_.goals.copy()
+    b, _ = env.reset(seed=3)
     assert np.array_equal(a, b)
-    assert np.array_equal(info["goal"], info2["goal"])
-    d = np.hypot(*(info["goal"] - info["start"][:2]))
-    assert 4.2 <= d <= 7.0
-    c, _ = env.reset(seed=4)
-    assert not np.array_equal(a, c)
-    # the observation is the one a planner would get
-    assert env.observation_ is not None and len(env.observation_.scan_history) == 10
+    assert np.array_equal(goals3, env.trial_.goals)
+    env.reset(seed=4)
+    assert not np.array_equal(goals3, env.trial_.goals)
+    for g0, g1 in zip(goals3[:-1], goals3[1:], strict=True):
+        assert 4.2 <= np.hypot(*(g1 - g0)) <= 7.0
 
 
-def test_timeout_truncates_with_the_penalty(tiny_task):
-    env = DRLVOEnv(**{**tiny_task, "max_steps": 3, "peds": 0})
-    env.reset(seed=0)
-    for _ in range(3):
-        _, r, term, trunc, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
-    assert trunc and not term and info["timeout"]
-    assert info["r_g"] == -20.0
-
-
-def test_collision_terminates(tiny_task):
-    env = DRLVOEnv(**{**tiny_task, "max_steps": 400, "peds": 0})
-    env.reset(seed=0)
-    # drive straight at full speed: in the lobby a wall comes before 400 steps (20 m)
-    for _ in range(400):
-        _, r, term, trunc, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
+def _drive(env, action, limit=2000):
+    for _ in range(limit):
+        _, r, term, trunc, info = env.step(np.asarray(action, dtype=np.float32))
         if term or trunc:
-            break
-    assert info["collision"] or info["is_success"]
-    if info["collision"]:
-        assert term and info["r_c"] == -20.0
+            return r, term, trunc, info
+    raise AssertionError("the leg did not end")
 
 
-def test_privileged_observation_sees_every_pedestrian(tiny_task):
-    env = DRLVOEnv(**{**tiny_task, "peds": 12})
-    env.reset(seed=2)
-    assert len(env.privileged_observation().tracks) == 12
-    assert len(env.observation_.tracks) <= 12  # the camera's 90 deg view
+def test_a_leg_ends_as_the_protocol_decides(tiny_task):
+    """Standing still ends the leg at the protocol's timeout (truncated, -20); driving into
+    the world ends it with a protocol outcome, terminated."""
+    env = DRLVOEnv(**tiny_task)
+    env.reset(seed=5)
+    r, term, trunc, info = _drive(env, [-1.0, 0.0])
+    assert info["outcome"] == "timeout" and trunc and not term and r == -20.0
+    env.reset()  # the next leg of the same trial, put down at the failed leg's goal
+    assert env.leg_ == 1
+    r, term, trunc, info = _drive(env, [1.0, 0.0])
+    assert info["outcome"] in ("success", "collision", "timeout")
+    assert r == {"success": 20.0, "collision": -20.0, "timeout": -20.0}[info["outcome"]]
+    assert term == (info["outcome"] != "timeout")
 
 
-def test_tracker_perception(tiny_task):
-    env = DRLVOEnv(**{**tiny_task, "perception": "gnn"})
-    env.reset(seed=0)
-    for _ in range(3):
-        obs, *_ = env.step(np.zeros(2, dtype=np.float32))
-    assert obs.shape == (19202,)
+def test_the_environment_runs_the_evaluation_legs():
+    """The environment's leg is the protocol's: a planner driving it through
+    ``observation_`` gets the outcome run_trial gives the same planner on the same trial."""
+    from navkit.eval.protocol import resolve_planner, run_trial
+    from navkit.learning.imitation import TrialSpec, trial_task
 
-
-@pytest.mark.slow
-def test_subproc_vec_env(tiny_task):
-    from stable_baselines3.common.vec_env import SubprocVecEnv
-
-    from navkit.learning.env import make_env
-
-    venv = SubprocVecEnv([lambda: make_env(**tiny_task) for _ in range(2)])
-    try:
-        venv.seed(0)
-        obs = venv.reset()
-        assert obs.shape == (2, 19202)
-        obs, r, done, infos = venv.step(np.zeros((2, 2), dtype=np.float32))
-        assert obs.shape == (2, 19202) and r.shape == (2,)
-    finally:
-        venv.close()
+    env = DRLVOEnv(peds=6, legs=2)
+    env.reset(seed=11)
+    planner = resolve_planner("rvo")()
+    outcomes = []
+    for leg in range(2):
+        if leg:
+            env.reset()
+        planner.reset(env.spec_, env.trial_.goals[env.leg_], seed=None)
+        while True:
+            cmd = planner.act(env.observation_)
+            _, _, term, trunc, info = env.step(
+                command_to_action(cmd.v, cmd.w, env.spec_.v_max, env.spec_.w_max))
+            if term or trunc:
+                outcomes.append(info["outcome"])
+                break
+    task = trial_task(TrialSpec("lobby", 6, 2, 11))
+    ref = run_trial(task, planner=resolve_planner("rvo")())
+    assert outcomes == [leg.outcome for leg in ref.legs]
 
 
 def test_make_by_module_path(tiny_task):
     env = gym.make("navkit.learning.env:navkit/DRLVO-v0", **tiny_task)
-    assert env.unwrapped.task.peds == tiny_task["peds"]
-    env.close()
-
-
-def test_dagger_episode_executes_the_planner_and_records_the_labeller(tiny_task):
-    from navkit.learning.demos import run_episode
-    from navkit.learning.env import command_to_action
-    from navkit.planners.base import Command, Planner
-
-    class Constant(Planner):
-        twist = (0.0, 0.0)
-
-        def act(self, obs):
-            return Command(*self.twist)
-
-    class Slow(Constant):
-        twist = (0.1, 0.0)
-
-    class Turning(Constant):
-        twist = (0.3, 0.5)
-
-    env = DRLVOEnv(**tiny_task)
-    labels = []
-    res = run_episode(env, Slow(), 5, labeller=Turning(),
-                      record=lambda f, a: labels.append(a))
-    assert labels and all(np.allclose(a, command_to_action(0.3, 0.5, 0.5, 2.0)) for a in labels)
-    assert res.mean_speed_mps <= 0.1 + 1e-6 and res.mean_abs_w < 1e-6  # the planner drove
-    mixed = run_episode(env, Slow(), 5, labeller=Turning(), labeller_share=1.0)
-    assert mixed.mean_abs_w > 0.1  # with share 1 the labeller's actions are executed
+    assert env.reset(seed=0)[0].shape == (19202,)

@@ -1,89 +1,138 @@
-"""A tiny end-to-end training run: demonstrations, CNN, PPO; weights really change, and both
-stages resume from their checkpoints."""
+"""The training pipeline: a tiny run of every stage, resume, shipping, safe checkpoints."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
+import pickle
 
+import numpy as np
 import pytest
 
-torch = pytest.importorskip("torch")
-pytest.importorskip("stable_baselines3")
-
-TASK = {"peds": 3, "max_steps": 30, "warmup_steps": 2}
+pytest.importorskip("torch")
 
 
-def _state(path):
-    return torch.load(path, weights_only=True)["state_dict"]
+def _tiny(workers: int = 1):
+    from navkit.learning.pipeline import ImitationConfig, PipelineConfig
+
+    imitation = ImitationConfig(demo_trials=2, legs_per_trial=2, cnn_epochs=1,
+                                cnn_select_epochs=(1,), dagger_rounds=1, dagger_trials=2,
+                                dagger_epochs=1, select_trials=1, select_goals=2,
+                                workers=workers)
+    ppo = {"total_steps": 200, "legs_per_trial": 1, "trials_per_iter": 1, "select_every": 1,
+           "critic_warmup_iters": 1, "batch_size": 64}
+    return PipelineConfig(imitation=imitation, ppo=ppo, kinds=("drlvo",))
 
 
 @pytest.mark.slow
-def test_tiny_pipeline_trains_and_resumes(tmp_path):
-    from navkit.learning.networks import ActorCritic
+def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
+    from navkit.learning.pipeline import run_all, ship
     from navkit.learning.policies import load_policy, read_manifest
-    from navkit.learning.train import CNNConfig, PPOConfig, ship, stage_demos, train_cnn, train_ppo
 
     out = tmp_path / "run"
-    demos = stage_demos(out, 2, 1, task=TASK)
-    assert demos["episodes"] == 2 and demos["samples"] > 0
-
-    cnn_cfg = CNNConfig(epochs=1, eval_episodes=1, task=TASK, checkpoint_every=1)
-    first = train_cnn(out, cnn_cfg)
-    assert first["epochs_done"] == 1 and (out / "cnn" / "best.pt").exists()
-    torch.manual_seed(cnn_cfg.seed)
-    init = ActorCritic("compact", critic=False).state_dict()
-    trained = _state(out / "cnn" / "best.pt")
-    assert any(not torch.equal(init[k], trained[k]) for k in init if "weight" in k)
-    # resume: one more epoch continues the same run
-    second = train_cnn(out, dataclasses.replace(cnn_cfg, epochs=2))
-    assert second["epochs_done"] == 2
-    assert second["samples_seen"] == 2 * first["samples_seen"]
-
-    ppo_cfg = PPOConfig(total_steps=128, n_steps=64, batch_size=32, n_epochs=1, eval_every=64,
-                        eval_episodes=1, critic_warmup_steps=32, task=TASK)
-    r1 = train_ppo(out, "drlvo", ppo_cfg)
-    assert r1["steps"] >= 128
-    cur = _state(out / "drlvo" / "current.pt")
-    cnn = _state(out / "cnn" / "best.pt")
-    assert not torch.equal(cur["action.weight"], cnn["action.weight"])  # PPO updated it
-    assert (out / "drlvo" / "latest.zip").exists()
-    r2 = train_ppo(out, "drlvo", dataclasses.replace(ppo_cfg, total_steps=256))
-    assert r2["steps"] >= 256 and r2["wall_s"] > r1["wall_s"]
+    record = run_all(out, _tiny(), do_ship=False, command="navkit train all (test)")
+    assert set(record["stages"]) == {"demos", "cnn", "dagger", "drlvo"}
+    demos = json.loads((out / "demos" / "summary.json").read_text())
+    assert demos["samples"] > 0 and 0.0 <= demos["teacher_success"] <= 1.0
+    dagger = json.loads((out / "dagger" / "summary.json").read_text())
+    assert dagger["rounds"][0]["samples_total"] > demos["samples"]  # the learner's states
     log = [json.loads(line) for line in (out / "drlvo" / "log.jsonl").read_text().splitlines()]
-    assert sum(e.get("event") == "critic_warmup" for e in log) == 1  # resumed, not restarted
-    evals = [e for e in log if e.get("event") == "eval"]
-    assert evals[0]["steps"] == 0  # the starting policy was a candidate
-    assert all("success" in e for e in evals)
+    its = [r for r in log if r["event"] == "iteration"]
+    assert its and its[0]["actor_trained"] is False  # the critic is warmed up first
+    assert all(r["env_steps_per_s"] > 0 for r in its)
+    # a second sitting finds every stage done and changes nothing
+    before = (out / "drlvo" / "best.pt").read_bytes()
+    again = run_all(out, _tiny(), do_ship=False)
+    assert again["sittings"] == 2
+    assert (out / "drlvo" / "best.pt").read_bytes() == before
+    dest = tmp_path / "weights"
+    shipped = ship(out, ("cnn", "drlvo"), dest=dest)
+    assert [p.name for p in shipped] == ["cnn-cpu.pt", "drlvo-cpu.pt"]
+    manifest = read_manifest(dest)["files"]
+    entry = manifest["drlvo-cpu.pt"]
+    assert entry["command"] == "navkit train all (test)"
+    assert entry["machine"]["cores"] >= 1 and entry["steps"]["ppo_env_steps_total"] >= 200
+    assert entry["init"]["dagger_rounds"][0]["round"] == 1
+    model, _, info = load_policy(dest / "drlvo-cpu.pt", kind="drlvo")
+    assert info["network"] == "cpu"
 
-    shipped = ship(out, ("cnn", "drlvo"), dest=tmp_path / "ship")
-    assert sorted(p.name for p in shipped) == ["cnn-compact.pt", "drlvo-compact.pt"]
-    man = read_manifest(tmp_path / "ship")
-    assert man["files"]["drlvo-compact.pt"]["steps"]["ppo_env_steps_total"] >= 256
-    for p in shipped:
-        load_policy(p)  # hash and architecture check out
+
+def test_training_trials_depend_on_their_index_only():
+    from navkit.learning.imitation import TRAIN_WORLDS, training_trials
+
+    a = training_trials(6, 10)
+    assert training_trials(2, 12) == a[2:4]
+    assert {t.world for t in a} <= set(TRAIN_WORLDS)
+    assert not {t.world for t in a} & {"autolab", "cumberland", "freiburg", "square"}
+    for t in a:
+        lo, hi = TRAIN_WORLDS[t.world]
+        assert lo <= t.peds <= hi
 
 
-@pytest.mark.slow
-def test_dagger_rounds_label_the_learners_states_and_resume(tmp_path):
-    from navkit.learning.demos import DemoSet, demo_files
-    from navkit.learning.train import CNNConfig, DaggerConfig, stage_demos, train_cnn, train_dagger
+def test_labelling_planner_records_the_teachers_label_while_the_learner_drives(observation):
+    from navkit.learning.env import command_to_action
+    from navkit.learning.imitation import LabellingPlanner
+    from navkit.planners.base import Command, Planner
+    from navkit.robot import TURTLEBOT2
 
-    out = tmp_path / "run"
-    stage_demos(out, 2, 1, task=TASK)
-    train_cnn(out, CNNConfig(epochs=1, eval_episodes=1, task=TASK))
-    cfg = DaggerConfig(rounds=1, episodes=2, epochs=1, eval_episodes=1, task=TASK)
-    first = train_dagger(out, cfg)
-    assert [r["round"] for r in first["rounds"]] == [1]
-    r1 = first["rounds"][0]
-    assert r1["episodes"] == 2 and r1["samples"] > 0 and r1["expert_share"] == 0.5
-    base = len(DemoSet.load(demo_files(out / "demos")))
-    assert r1["samples_total"] == base + r1["samples"]  # fine-tuned on everything so far
-    second = train_dagger(out, dataclasses.replace(cfg, rounds=2))  # resumes: one more round
-    assert [r["round"] for r in second["rounds"]] == [1, 2]
-    assert second["rounds"][1]["expert_share"] == 0.25
-    assert second["rounds"][1]["samples_total"] == base + r1["samples"] + \
-        second["rounds"][1]["samples"]
-    summary = json.loads((out / "cnn" / "summary.json").read_text())
-    assert [(r["round"], r["samples"]) for r in summary["dagger"]["rounds"]] == \
-        [(r["round"], r["samples"]) for r in second["rounds"]]
+    class Fixed(Planner):
+        def __init__(self, v, w):
+            super().__init__()
+            self.cmd = Command(v, w)
+
+        def act(self, obs):
+            return self.cmd
+
+    rec = LabellingPlanner(Fixed(0.4, 1.0), Fixed(0.1, -0.5), beta=0.0, seed=0)
+    rec.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    cmd = rec.act(observation())
+    assert (cmd.v, cmd.w) == (0.1, -0.5)  # the learner drives
+    assert np.allclose(rec.buffer.action[0], command_to_action(0.4, 1.0, 0.5, 2.0))
+    teach = LabellingPlanner(Fixed(0.4, 1.0), Fixed(0.1, -0.5), beta=1.0, seed=0)
+    teach.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    assert teach.act(observation()).v == 0.4 and teach.legs_driven_by == ["teacher"]
+
+
+def test_gae_without_bootstrap_at_episode_ends():
+    from navkit.learning.ppo import _gae
+
+    r = np.array([1.0, 1.0, 5.0, 2.0], np.float32)
+    v = np.zeros(4, np.float32)
+    d = np.array([False, False, True, True])
+    adv, ret = _gae(r, v, d, gamma=0.5, lam=1.0)
+    assert ret == pytest.approx([1 + 0.5 + 0.25 * 5, 1 + 0.5 * 5, 5.0, 2.0])
+
+
+def test_fit_resumes_by_epoch_and_refuses_a_planted_checkpoint(tmp_path):
+    from navkit.learning.demos import DemoBuffer
+    from navkit.learning.features import DRLVOFeatures, FeatureConfig
+    from navkit.learning.imitation import FitConfig, fit_policy, load_state
+    from navkit.learning.policies import WeightsError
+
+    rng = np.random.default_rng(0)
+    buf = DemoBuffer()
+    fc = FeatureConfig()
+    for k in range(64):
+        buf.current_episode = k // 8
+        peds = np.zeros((2, 80, 80), np.float32)
+        peds[:, rng.integers(80), rng.integers(80)] = rng.uniform(-1, 1, 2)
+        buf.add(DRLVOFeatures(rng.uniform(-1, 1, (fc.lidar_rows, 80)).astype(np.float32),
+                              peds, rng.uniform(-1, 1, 2).astype(np.float32)),
+                rng.uniform(-1, 1, 2))
+    np.savez(tmp_path / "shard.npz", **buf.arrays())
+    files = [tmp_path / "shard.npz"]
+    one = fit_policy(tmp_path / "fit", files, FitConfig(epochs=1, batch_size=16), "cnn")
+    first = (tmp_path / "fit" / "epoch-1.pt").read_bytes()
+    two = fit_policy(tmp_path / "fit", files, FitConfig(epochs=2, batch_size=16), "cnn")
+    assert len(one["epochs"]) == 1 and len(two["epochs"]) == 2
+    assert (tmp_path / "fit" / "epoch-1.pt").read_bytes() == first
+
+    class Exploit:
+        def __reduce__(self):
+            return (print, ("planted code ran",))
+
+    with open(tmp_path / "fit" / "optimizer.pt", "wb") as f:
+        pickle.dump(Exploit(), f)
+    with pytest.raises(WeightsError, match="optimizer.pt is not a weights-only"):
+        load_state(tmp_path / "fit" / "optimizer.pt")
+    with pytest.raises(WeightsError, match="not a weights-only"):
+        fit_policy(tmp_path / "fit", files, FitConfig(epochs=3, batch_size=16), "cnn")
