@@ -223,3 +223,152 @@ def all_feasible(lines: np.ndarray, radius: float, preferred: np.ndarray) -> boo
     """True when every half-plane and the speed disc of ``radius`` share a point."""
     probe = np.zeros(2)
     return _lp2(lines, radius, preferred, False, probe) == lines.shape[0]
+
+
+@njit(cache=True, inline="always")
+def _leg_left(px: float, py: float, dist_sq: float, r: float) -> tuple[float, float]:
+    leg = math.sqrt(max(dist_sq - r * r, 0.0))
+    return (px * leg - py * r) / dist_sq, (px * r + py * leg) / dist_sq
+
+
+@njit(cache=True, inline="always")
+def _leg_right(px: float, py: float, dist_sq: float, r: float) -> tuple[float, float]:
+    leg = math.sqrt(max(dist_sq - r * r, 0.0))
+    return (px * leg + py * r) / dist_sq, (-px * r + py * leg) / dist_sq
+
+
+@njit(cache=True)
+def segment_obstacle_line(ax: float, ay: float, bx: float, by: float, vx: float, vy: float,
+                          r: float, tau: float, lines: np.ndarray, m: int) -> int:
+    """Append the obstacle ORCA line of the wall segment a-b to ``lines[m]``; returns the new
+    count (``m`` when the segment adds nothing).
+
+    RVO2's obstacle lines (van den Berg et al. 2011, and ``Agent::computeNewVelocity`` of the
+    RVO2 library) for one segment taken as a two-vertex obstacle, both vertices convex:
+    (ax, ay), (bx, by) [m] the end points relative to the agent; (vx, vy) [m/s] its current
+    velocity; ``r`` [m] its radius; ``tau`` [s] the obstacle time horizon. The segment's
+    velocity obstacle (the agent's disc reaching it within ``tau``) is cut off by a line
+    through the point of its boundary nearest the current velocity (cut-off circle at a
+    vertex, cut-off line along the segment, or a leg); already touching, the line only stops
+    motion into the wall. Lines already in ``lines[:m]`` that exclude the whole obstacle make it
+    redundant (RVO2's "already covered" test). Static: responsibility 1.
+    """
+    # orient the segment so that the agent is on its right, as RVO2 sees an obstacle edge
+    if det2(bx - ax, by - ay, -ax, -ay) > 0.0:
+        ax, ay, bx, by = bx, by, ax, ay
+    inv_tau = 1.0 / tau
+    for j in range(m):
+        qx, qy, ex, ey = lines[j, 0], lines[j, 1], lines[j, 2], lines[j, 3]
+        if (det2(inv_tau * ax - qx, inv_tau * ay - qy, ex, ey) - inv_tau * r >= -1e-5
+                and det2(inv_tau * bx - qx, inv_tau * by - qy, ex, ey) - inv_tau * r >= -1e-5):
+            return m
+    ox, oy = bx - ax, by - ay
+    olen = math.hypot(ox, oy)
+    if olen < EPS:
+        return m
+    d1x, d1y = ox / olen, oy / olen  # direction of vertex 1; vertex 2's is -d1
+    dist1 = ax * ax + ay * ay
+    dist2 = bx * bx + by * by
+    r_sq = r * r
+    s = (-ax * ox - ay * oy) / (olen * olen)
+    lx, ly = -ax - s * ox, -ay - s * oy
+    dist_line = lx * lx + ly * ly
+    if s < 0.0 and dist1 <= r_sq:  # touching vertex 1
+        n = math.sqrt(dist1)
+        return _put(lines, m, 0.0, 0.0, -ay / n, ax / n) if n > EPS else m
+    if s > 1.0 and dist2 <= r_sq:  # touching vertex 2 (its neighbour, vertex 1, lies behind)
+        n = math.sqrt(dist2)
+        if n > EPS and det2(bx, by, -d1x, -d1y) >= 0.0:
+            return _put(lines, m, 0.0, 0.0, -by / n, bx / n)
+        return m
+    if 0.0 <= s <= 1.0 and dist_line <= r_sq:  # touching the segment
+        return _put(lines, m, 0.0, 0.0, -d1x, -d1y)
+    # legs of the velocity obstacle; seen obliquely, both come from one vertex
+    single = False
+    c1x, c1y, c2x, c2y = ax, ay, bx, by  # vertices of obstacle1 and obstacle2
+    dir1x, dir1y = d1x, d1y  # obstacle1's direction
+    nb_x, nb_y = d1x, d1y  # minus the direction of obstacle1's previous vertex
+    dir2x, dir2y = -d1x, -d1y  # obstacle2's direction
+    if s < 0.0 and dist_line <= r_sq:
+        single = True
+        c2x, c2y = ax, ay
+        dir2x, dir2y = d1x, d1y
+        llx, lly = _leg_left(ax, ay, dist1, r)
+        rlx, rly = _leg_right(ax, ay, dist1, r)
+    elif s > 1.0 and dist_line <= r_sq:
+        single = True
+        c1x, c1y = bx, by
+        dir1x, dir1y = -d1x, -d1y
+        nb_x, nb_y = -d1x, -d1y
+        llx, lly = _leg_left(bx, by, dist2, r)
+        rlx, rly = _leg_right(bx, by, dist2, r)
+    else:
+        llx, lly = _leg_left(ax, ay, dist1, r)
+        rlx, rly = _leg_right(bx, by, dist2, r)
+    # a leg never points into the neighbouring edge: that edge's cut-off is used instead,
+    # and a velocity projected on such a "foreign" leg adds no constraint
+    left_foreign = False
+    right_foreign = False
+    if det2(llx, lly, nb_x, nb_y) >= 0.0:
+        llx, lly = nb_x, nb_y
+        left_foreign = True
+    if det2(rlx, rly, dir2x, dir2y) <= 0.0:
+        rlx, rly = dir2x, dir2y
+        right_foreign = True
+    lcx, lcy = inv_tau * c1x, inv_tau * c1y
+    rcx, rcy = inv_tau * c2x, inv_tau * c2y
+    cvx, cvy = rcx - lcx, rcy - lcy
+    if single:
+        t = 0.5
+    else:
+        t = ((vx - lcx) * cvx + (vy - lcy) * cvy) / (cvx * cvx + cvy * cvy)
+    t_left = (vx - lcx) * llx + (vy - lcy) * lly
+    t_right = (vx - rcx) * rlx + (vy - rcy) * rly
+    rt = r * inv_tau
+    if (t < 0.0 and t_left < 0.0) or (single and t_left < 0.0 and t_right < 0.0):
+        wx, wy = vx - lcx, vy - lcy  # left cut-off circle
+        wl = math.hypot(wx, wy)
+        if wl < EPS:
+            return m
+        wx, wy = wx / wl, wy / wl
+        return _put(lines, m, lcx + rt * wx, lcy + rt * wy, wy, -wx)
+    if t > 1.0 and t_right < 0.0:
+        wx, wy = vx - rcx, vy - rcy  # right cut-off circle
+        wl = math.hypot(wx, wy)
+        if wl < EPS:
+            return m
+        wx, wy = wx / wl, wy / wl
+        return _put(lines, m, rcx + rt * wx, rcy + rt * wy, wy, -wx)
+    inf = math.inf
+    d_cut = inf
+    if not (t < 0.0 or t > 1.0 or single):
+        ex, ey = vx - (lcx + t * cvx), vy - (lcy + t * cvy)
+        d_cut = ex * ex + ey * ey
+    d_left = inf
+    if t_left >= 0.0:
+        ex, ey = vx - (lcx + t_left * llx), vy - (lcy + t_left * lly)
+        d_left = ex * ex + ey * ey
+    d_right = inf
+    if t_right >= 0.0:
+        ex, ey = vx - (rcx + t_right * rlx), vy - (rcy + t_right * rly)
+        d_right = ex * ex + ey * ey
+    if d_cut <= d_left and d_cut <= d_right:  # the cut-off line along the segment
+        dx, dy = -dir1x, -dir1y
+        return _put(lines, m, lcx - rt * dy, lcy + rt * dx, dx, dy)
+    if d_left <= d_right:
+        if left_foreign:
+            return m
+        return _put(lines, m, lcx - rt * lly, lcy + rt * llx, llx, lly)
+    if right_foreign:
+        return m
+    dx, dy = -rlx, -rly
+    return _put(lines, m, rcx - rt * dy, rcy + rt * dx, dx, dy)
+
+
+@njit(cache=True, inline="always")
+def _put(lines: np.ndarray, m: int, px: float, py: float, dx: float, dy: float) -> int:
+    lines[m, 0] = px
+    lines[m, 1] = py
+    lines[m, 2] = dx
+    lines[m, 3] = dy
+    return m + 1

@@ -5,11 +5,18 @@ each pedestrian: the neighbours within ``neighbour_range`` (at most ``max_neighb
 nearest) each contribute an ORCA half-plane with responsibility 1/2 and time horizon
 ``time_horizon``; the robot, which is not assumed to cooperate, contributes one with full
 responsibility (and a larger radius for scared pedestrians; none for pedestrians that
-ignore it); the nearest static point within ``obstacle_range`` contributes a hard half-plane
-with horizon ``obstacle_horizon``. The new velocity is the one nearest the preferred velocity
-(the route or the behaviour's choice) within the speed limit, from the same incremental
-linear program the ``orca`` planner uses. The wall contacts of
-:mod:`navkit.sim.physics` still apply afterwards.
+ignore it). The static geometry gives hard half-planes with horizon ``obstacle_horizon``, built
+as RVO2 builds its obstacle ORCA lines: every wall, polygon or box edge within RVO2's range
+(``obstacle_horizon`` x the pedestrian's speed limit + its radius, at most
+``obstacle_range``) is a two-vertex obstacle whose truncated velocity obstacle (legs, cut-off
+line and cut-off circles) is excluded, nearest first, skipping those that earlier lines
+already exclude (:func:`navkit.orca.segment_obstacle_line`); a round obstacle is a static
+disc. A velocity the program can return thus keeps the pedestrian's disc off every wall for
+the obstacle horizon. Polygon edges are each taken as a two-sided segment, which at a corner
+is slightly more cautious than RVO2's polygons with convexity flags. The new velocity is
+the one nearest the preferred velocity (the route or the behaviour's choice) within the
+speed limit, from the same incremental linear program the ``orca`` planner uses. The wall
+contacts of :mod:`navkit.sim.physics` still apply afterwards.
 
 Units: metres, seconds.
 """
@@ -22,8 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from navkit.orca import orca_line, solve_orca
-from navkit.world.static_index import nearest_point_indexed
+from navkit.geometry import closest_point_on_segment
+from navkit.orca import orca_line, segment_obstacle_line, solve_orca
+from navkit.world.static_index import cell_range, nearest_point_indexed
 
 
 @dataclass(frozen=True)
@@ -31,7 +39,7 @@ class OrcaCrowdParams:
     neighbour_range: float = 5.0  # [m]
     max_neighbours: int = 10
     time_horizon: float = 2.0  # [s] for other agents
-    obstacle_range: float = 1.5  # [m]
+    obstacle_range: float = 2.0  # [m] cap on RVO2's range; the static index reaches 2 m
     obstacle_horizon: float = 1.0  # [s]
     scared_margin: float = 1.0  # [m] added to the robot's radius for scared pedestrians
 
@@ -39,6 +47,49 @@ class OrcaCrowdParams:
 def pack_orca_params(p: OrcaCrowdParams) -> tuple:
     return (p.neighbour_range, p.max_neighbours, p.time_horizon, p.obstacle_range,
             p.obstacle_horizon, p.scared_margin)
+
+
+@njit(cache=True)
+def _static_lines(px, py, vx, vy, radius, obs_range, obs_tau, dt, near, segments, circles,
+                  lines):
+    """The hard ORCA lines of the static geometry ``near`` (index items) within
+    ``obs_range`` [m] of the pedestrian at (px, py); returns their count.
+
+    Segments give RVO2's obstacle lines (:func:`navkit.orca.segment_obstacle_line`), nearest
+    first; a round obstacle is a static disc (responsibility 1), after the segments.
+    """
+    ns = segments.shape[0]
+    k = near.shape[0]
+    dist = np.empty(k)
+    for q in range(k):
+        it = near[q]
+        if it < ns:
+            qx, qy = closest_point_on_segment(px, py, segments[it, 0], segments[it, 1],
+                                              segments[it, 2], segments[it, 3])
+            dist[q] = math.hypot(px - qx, py - qy)
+        else:
+            c = it - ns
+            dist[q] = math.hypot(px - circles[c, 0], py - circles[c, 1]) - circles[c, 2]
+    order = np.argsort(dist, kind="mergesort")
+    m = 0
+    for q in order:
+        if dist[q] >= obs_range:
+            break
+        it = near[q]
+        if it < ns:
+            m = segment_obstacle_line(segments[it, 0] - px, segments[it, 1] - py,
+                                      segments[it, 2] - px, segments[it, 3] - py, vx, vy,
+                                      radius, obs_tau, lines, m)
+    for q in order:
+        if dist[q] >= obs_range:
+            break
+        it = near[q]
+        if it >= ns:
+            c = it - ns
+            lines[m] = orca_line(circles[c, 0] - px, circles[c, 1] - py, vx, vy,
+                                 radius + circles[c, 2], obs_tau, dt, 1.0, vx, vy)
+            m += 1
+    return m
 
 
 @njit(cache=True)
@@ -60,16 +111,15 @@ def orca_velocities(pos, vel, desired, robot_weight, scared, robot_pos, robot_ve
             d2[j] = (pos[j, 0] - pos[i, 0]) ** 2 + (pos[j, 1] - pos[i, 1]) ** 2
         d2[i] = np.inf
         order = np.argsort(d2)
-        lines = np.empty((max_nb + 2, 4))
-        m = 0
-        # the static obstacle first: it is hard
-        d, qx, qy = nearest_point_indexed(pos[i, 0], pos[i, 1], origin, cell, ny, nx, start,
-                                          items, segments, circles)
+        a, b = cell_range(pos[i, 0], pos[i, 1], origin, cell, ny, nx, start)
+        lines = np.empty((b - a + max_nb + 1, 4))
+        # the static obstacles first, nearest first as RVO2 orders them: they are hard
+        d, _, _ = nearest_point_indexed(pos[i, 0], pos[i, 1], origin, cell, ny, nx, start,
+                                        items, segments, circles)
         clearance[i] = d
-        if d < obs_range:
-            lines[m] = orca_line(qx - pos[i, 0], qy - pos[i, 1], vel[i, 0], vel[i, 1],
-                                 radius, obs_tau, dt, 1.0, vel[i, 0], vel[i, 1])
-            m += 1
+        reach = min(obs_range, obs_tau * max_speed[i] + radius)
+        m = _static_lines(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], radius, reach,
+                          obs_tau, dt, items[a:b], segments, circles, lines)
         n_hard = m
         if robot_weight[i] > 0.0:
             rx = robot_pos[0] - pos[i, 0]
