@@ -78,6 +78,7 @@ class _Progress:
 
 _OUT = typer.Option(DEFAULT_OUT, "--out", help="working folder for data, checkpoints, logs")
 _WORKERS = typer.Option(2, "--workers", min=1, help="processes for the trials")
+_NETWORK = typer.Option("cpu", "--network", help="cpu | compact | paper (paper: a GPU network)")
 
 
 def _imitation(workers: int, **overrides: Any) -> Any:
@@ -110,11 +111,12 @@ def train_demos(out: Path = _OUT, trials: int = typer.Option(24, "--trials", min
 
 @train_app.command("cnn")
 def train_cnn_cmd(out: Path = _OUT, epochs: int = typer.Option(6, "--epochs", min=1),
-                  workers: int = _WORKERS) -> None:
+                  network: str = _NETWORK, workers: int = _WORKERS) -> None:
     """The supervised CNN on the demonstrations in --out."""
     from navkit.learning.pipeline import stage_cnn
 
-    res = _stage(lambda p: stage_cnn(out, _imitation(workers, cnn_epochs=epochs), p))
+    res = _stage(lambda p: stage_cnn(out, _imitation(workers, cnn_epochs=epochs,
+                                                     network=network), p))
     typer.echo(_best_line("cnn", res, out))
 
 
@@ -166,7 +168,7 @@ def train_ship(out: Path = _OUT,
 
 
 @train_app.command("all")
-def train_all(out: Path = _OUT, workers: int = _WORKERS,
+def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK,
               demo_trials: int = typer.Option(24, "--demo-trials", min=1),
               dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
               steps: int = _STEPS,
@@ -177,7 +179,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS,
     from navkit.learning.pipeline import PipelineConfig, run_all
 
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
-                                              dagger_rounds=dagger_rounds),
+                                              dagger_rounds=dagger_rounds, network=network),
                          ppo={"total_steps": steps})
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))

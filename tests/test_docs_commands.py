@@ -30,6 +30,8 @@ SKIPPED = [
     (r"--world barn\b", "the BARN suite runs every world of the split (50 or more); "
                         "tests/barn runs single BARN worlds"),
     (r"--scheduler\b", "needs a running Dask cluster"),
+    (r"^navkit plot training\b", "needs a training run's folder; "
+                                  "tests/learning/test_plot_training.py draws one"),
     (r"^navkit reproduce\b", "every available planner on 6-14 configurations: minutes even "
                              "with --quick; tests/eval runs its report writer"),
 ]
@@ -118,6 +120,8 @@ def smaller(cmd: str, runs: dict[str, str]) -> list[str]:
         args = _set(_set(args, "--steps", "5"), "--repeats", "1")
     elif args[:2] == ["bench", "learned"]:
         args = _set(_set(_set(args, "--repeats", "3"), "--env-steps", "100"), "--workers", "1")
+    elif args[:2] == ["bench", "train"]:
+        args = _set(_set(args, "--legs", "1"), "--workers", "1")
     elif args[:1] == ["render"]:
         args = _set(args, "--every", "25")
     return args

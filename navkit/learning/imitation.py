@@ -53,8 +53,14 @@ SELECT_SEED = 20_000_000
 Progress = Callable[[float, float, str], None]
 
 
-def _noop(done: float, total: float, desc: str) -> None:
-    pass
+def no_progress(done: float, total: float, desc: str) -> None:
+    """The default progress callback: reports nothing."""
+
+
+def append_log(path: Path, record: dict[str, Any]) -> None:
+    """Append one JSON line to a stage's ``log.jsonl``."""
+    with open(path, "a", encoding="utf-8") as f:
+        f.write(json.dumps(record) + "\n")
 
 
 # --------------------------------------------------------------------------- trials
@@ -228,7 +234,7 @@ def _pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
 
 
 def collect(out_dir: Path, trials: Sequence[TrialSpec], learner: str | None, beta: float,
-            workers: int = 2, progress: Progress = _noop, desc: str = "collect"
+            workers: int = 2, progress: Progress = no_progress, desc: str = "collect"
             ) -> dict[str, Any]:
     """Labelled trials into ``out_dir`` (one shard a trial, ``collect.json``); shards already
     there are kept, so an interrupted collection resumes. Returns the meta data."""
@@ -307,7 +313,7 @@ class FitConfig:
 
 
 def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
-               init: Path | None = None, threads: int = 2, progress: Progress = _noop,
+               init: Path | None = None, threads: int = 2, progress: Progress = no_progress,
                desc: str = "fit") -> dict[str, Any]:
     """Fit an ActorCritic's mean action to the labels in ``files``; writes
     ``stage/epoch-<k>.pt`` weight files and ``stage/fit.json``. Resumable by epoch (state dicts
@@ -429,6 +435,7 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
 
 
 __all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "TEACHER", "TRAIN_SEED",
-           "TRAIN_WORLDS", "TrialSpec", "better", "collect", "fit_policy", "load_state",
+           "TRAIN_WORLDS", "TrialSpec", "append_log", "better", "collect", "fit_policy",
+           "load_state", "no_progress",
            "protocol_score",
            "random_goal_sequence", "shard_files", "training_trials", "trial_task"]

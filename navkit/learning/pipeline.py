@@ -32,9 +32,11 @@ from typing import Any
 
 from navkit.learning.imitation import (
     FitConfig,
+    append_log,
     better,
     collect,
     fit_policy,
+    no_progress,
     protocol_score,
     shard_files,
     training_trials,
@@ -43,14 +45,6 @@ from navkit.learning.imitation import (
 Progress = Callable[[float, float, str], None]
 DEFAULT_OUT = Path("navkit-train")
 
-
-def _noop(done: float, total: float, desc: str) -> None:
-    pass
-
-
-def _log(path: Path, record: dict[str, Any]) -> None:
-    with open(path, "a", encoding="utf-8") as f:
-        f.write(json.dumps(record) + "\n")
 
 
 @dataclass
@@ -97,11 +91,12 @@ def _score(stage: Path, weights: Path, kind: str, cfg: ImitationConfig,
         cache[label] = protocol_score(weights, kind, trials=cfg.select_trials,
                                       workers=cfg.workers, goals=cfg.select_goals) | {
             "file": str(weights), "score_s": time.perf_counter() - t}
-        _log(stage / "log.jsonl", {"event": "select", "label": label, **cache[label]})
+        append_log(stage / "log.jsonl", {"event": "select", "label": label, **cache[label]})
     return cache[label]
 
 
-def stage_demos(out: Path, cfg: ImitationConfig, progress: Progress = _noop) -> dict[str, Any]:
+def stage_demos(out: Path, cfg: ImitationConfig,
+                progress: Progress = no_progress) -> dict[str, Any]:
     stage = out / "demos"
     done = _summary(stage)
     if done:
@@ -113,7 +108,7 @@ def stage_demos(out: Path, cfg: ImitationConfig, progress: Progress = _noop) -> 
                                   "teacher_success": meta["teacher_success"]})
 
 
-def stage_cnn(out: Path, cfg: ImitationConfig, progress: Progress = _noop) -> dict[str, Any]:
+def stage_cnn(out: Path, cfg: ImitationConfig, progress: Progress = no_progress) -> dict[str, Any]:
     stage = out / "cnn"
     done = _summary(stage)
     if done:
@@ -139,7 +134,7 @@ def stage_cnn(out: Path, cfg: ImitationConfig, progress: Progress = _noop) -> di
                                   "samples": state["samples"]})
 
 
-def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = _noop
+def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progress
                  ) -> dict[str, Any]:
     stage = out / "dagger"
     done = _summary(stage)
@@ -173,7 +168,8 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = _noop
         meta = collect(rdir / "data", trials, str(learner), beta, cfg.workers, progress,
                        f"dagger round {r} (trials)")
         files += shard_files(rdir / "data")
-        fit = FitConfig(network=cfg.network, epochs=cfg.dagger_epochs, lr=cfg.dagger_lr,
+        network = (_summary(out / "cnn") or {}).get("config", {}).get("network", cfg.network)
+        fit = FitConfig(network=network, epochs=cfg.dagger_epochs, lr=cfg.dagger_lr,
                         lr_final=cfg.dagger_lr * 0.1, seed=cfg.seed + r)
         fitted = fit_policy(rdir / "fit", files, fit, "cnn", init=learner,
                             threads=cfg.threads, progress=progress,
@@ -193,7 +189,7 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = _noop
         state["rounds"].append(rec)
         state["wall_s"] = rec["wall_s"]
         state_path.write_text(json.dumps(state, indent=1))
-        _log(stage / "log.jsonl", {"event": "round", **rec})
+        append_log(stage / "log.jsonl", {"event": "round", **rec})
     return _write_summary(stage, {"stage": "dagger", "config": asdict(cfg),
                                   "rounds": state["rounds"], "best": state["best"],
                                   "wall_s": state["wall_s"]})
@@ -231,7 +227,7 @@ class PipelineConfig:
     kinds: tuple[str, ...] = ("drlvo", "drl")
 
 
-def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = _noop
+def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress
               ) -> dict[str, Any]:
     """PPO for ``kind`` from the DAgger policy (its selection score is PPO's step 0)."""
     from navkit.learning.ppo import PPOConfig, train_ppo
@@ -248,7 +244,7 @@ def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = _n
                      init_score=dagger["best"])
 
 
-def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = _noop,
+def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = no_progress,
             do_ship: bool = True, command: str = "") -> dict[str, Any]:
     """Every stage in order (each skipped when its summary exists), then shipping;
     ``pipeline.json`` records the command, the machine and each stage's wall time."""

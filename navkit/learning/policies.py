@@ -250,7 +250,7 @@ class LearnedParams(PlannerParams):
     """Parameters shared by the learned planners."""
 
     network: Literal["cpu", "compact", "paper"] = Field(
-        "compact", description="network variant [-]: 'cpu' (the CPU-shaped encoder of the "
+        "cpu", description="network variant [-]: 'cpu' (the CPU-shaped encoder of the "
         "same observation), 'compact' (the original's topology, narrowed) or 'paper' (the "
         "original 2.63 M-parameter network); each needs weights trained with it")
     weights: str | None = Field(None, description="weight file [path]; default: the shipped "
@@ -327,8 +327,8 @@ class _LearnedPlanner(Planner):
         if not p.weights and not path.exists():
             raise WeightsError(
                 f"weights file {path} not found: navkit ships {self.kind!r} weights for the "
-                f"'compact' network only; train the {p.network!r} one with `navkit train "
-                f"{self.kind} --network {p.network}` and pass -P weights=FILE")
+                f"'cpu' and 'compact' networks only; train the {p.network!r} one with "
+                f"`navkit train all --network {p.network}` and pass -P weights=FILE")
         key = (str(path.resolve()), p.network, str(path.stat().st_mtime_ns)
                if path.exists() else "", f"{p.fuse}-{p.precision}")
         if key not in _CACHE:

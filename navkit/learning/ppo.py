@@ -54,8 +54,10 @@ from navkit.learning.env import action_to_command, command_to_action
 from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.learning.imitation import (
     TEACHER,
+    append_log,
     better,
     load_state,
+    no_progress,
     protocol_score,
     training_trials,
     trial_task,
@@ -71,10 +73,6 @@ from navkit.planners.base import Command, Planner
 Progress = Callable[[float, float, str], None]
 #: first training-trial index of the PPO rollouts (the imitation stages use lower ones)
 ROLLOUT_TRIAL0 = 1_000_000
-
-
-def _noop(done: float, total: float, desc: str) -> None:
-    pass
 
 
 @dataclass
@@ -205,7 +203,7 @@ def _gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, gamma: floa
 
 
 def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
-              progress: Progress = _noop, init_score: dict[str, Any] | None = None
+              progress: Progress = no_progress, init_score: dict[str, Any] | None = None
               ) -> dict[str, Any]:
     """PPO for ``kind`` (``drlvo`` with r_d, ``drl`` without) from the weight file ``init``;
     writes ``out/<kind>``: ``best.pt``, ``log.jsonl``, ``state.json``, ``summary.json``."""
@@ -265,7 +263,7 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
             state["best"] = rec
             rec["new_best"] = True
         state["scores"].append(rec)
-        _log(stage / "log.jsonl", rec)
+        append_log(stage / "log.jsonl", rec)
 
     def save() -> None:
         state["wall_s"] = elapsed()
@@ -332,7 +330,7 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
                "return_per_leg": float(rewards.sum() / max(1, int(dones.sum()))),
                "speed_mps": float(np.mean((taken[:, 0].clip(-1, 1) + 1) * 0.25)),
                "bc_coef": bc, "actor_trained": train_actor, **stats}
-        _log(stage / "log.jsonl", rec)
+        append_log(stage / "log.jsonl", rec)
         state["iteration"] = it + 1
         state["steps"] += n
         for f in files:
@@ -413,10 +411,6 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, ds: DemoSet, taken: np.ndarray
             "bc_loss": float(np.mean(bcs)) if bcs else 0.0,
             "early_stop": stop}
 
-
-def _log(path: Path, record: dict[str, Any]) -> None:
-    with open(path, "a", encoding="utf-8") as f:
-        f.write(json.dumps(record) + "\n")
 
 
 __all__ = ["PPOConfig", "RolloutPlanner", "train_ppo"]

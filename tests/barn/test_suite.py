@@ -4,6 +4,7 @@ loop, the challenge's protocol, score rows, and the command line."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -90,7 +91,7 @@ def test_cli_rejects_an_unknown_split(tmp_path):
     res = runner.invoke(app, ["eval", "--world", "barn", "--split", "dev", "--planner", "dwa",
                               "--store", str(tmp_path / "runs")])
     assert res.exit_code != 0
-    assert "unknown BARN split 'dev'" in res.output
+    assert "--split dev: choose one of train, test, all" in res.output
     assert "Traceback" not in res.output
 
 
@@ -110,5 +111,5 @@ def test_cli_runs_the_test_split_and_reports_the_score(tmp_path):
     barn = json.loads(rep.stdout)["barn"]
     assert barn[0]["barn_score"] == rows[0]["barn_score"]
     md = runner.invoke(app, ["report", "--store", store])
-    assert "| pure-pursuit | 50 | 50 |" in md.stdout
+    assert re.search(r"\| pure-pursuit \| 50\s+\| 50\s+\|", md.stdout), md.stdout
     assert np.isfinite(rows[0]["barn_score"])

@@ -88,8 +88,8 @@ def test_goal_stop(weights_file, observation):
 def test_paper_network_needs_its_own_weights(weights_file):
     """The weights are verified when the planner is constructed, before any decision."""
     if not default_weights("drlvo", "paper").exists():
-        with pytest.raises(WeightsError, match="ships 'drlvo' weights for the 'compact' "
-                                               "network only"):
+        with pytest.raises(WeightsError, match="ships 'drlvo' weights for the 'cpu' and "
+                                               "'compact' networks only"):
             DRLVOPlanner(network="paper")
     compact = weights_file("drlvo", "compact")
     with pytest.raises(WeightsError, match="holds a 'compact' network, but the 'paper'"):
@@ -98,7 +98,7 @@ def test_paper_network_needs_its_own_weights(weights_file):
 
 @pytest.mark.parametrize("cls", [DRLVOPlanner, DRLPlanner, CNNPlanner])
 def test_shipped_weights_drive(cls, observation):
-    if not default_weights(cls.kind, "compact").exists():
+    if not default_weights(cls.kind, cls.Params().network).exists():
         pytest.skip(f"no shipped {cls.kind} weights yet")
     p = cls()
     p.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
