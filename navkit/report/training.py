@@ -93,7 +93,7 @@ def plot_training(out: Path, path: Path) -> Path:
                "collision rate"),
               ("return", ["return"], "return per leg"),
               ("speed", ["speed"], "speed [m/s]")]
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8), sharex=True)
     styles = {"collision pedestrian": "-", "collision static": ":"}
     colours = plt.get_cmap("tab10")
     names = sorted(curves)
@@ -123,7 +123,7 @@ def plot_training(out: Path, path: Path) -> Path:
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(f"training run {Path(out).name}: selection trials at lobby 35 (MHT), "
                  "training legs")
-    fig.tight_layout(rect=(0, 0.12, 1, 0.96))
+    fig.tight_layout(rect=(0, 0.16, 1, 0.96))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
