@@ -64,6 +64,7 @@ def validate(files: list[Path] = typer.Argument(..., help="scenario YAML files")
     """Check scenario files; print one line per problem (file, key path, expectation).
     Exit status 1 when a file has problems, 2 when a file cannot be read."""
     from navkit.scenario import ScenarioError, load_scenario
+    from navkit.world.checks import semantic_problems
 
     problems: list[str] = []
     unreadable = [f for f in files if not f.is_file()]
@@ -74,6 +75,10 @@ def validate(files: list[Path] = typer.Argument(..., help="scenario YAML files")
             sc = load_scenario(f)
         except ScenarioError as exc:
             problems += [f"{exc.source}: {p}" for p in exc.problems]
+            continue
+        found = semantic_problems(sc)
+        if found:
+            problems += [f"{f}: {p}" for p in found]
             continue
         typer.echo(f"{f}: ok (scenario '{sc.name}', {len(sc.goals)} goals)")
     if problems:

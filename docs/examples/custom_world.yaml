@@ -1,4 +1,4 @@
-# A 10 x 6 m room with a pillar and one group of pedestrians crossing it.
+# A 10 x 6 m room with a pillar and one group of pedestrians walking round it.
 version: 1
 name: my-room
 description: a small test room
@@ -18,5 +18,5 @@ crowd:
   groups:
     - name: crossers
       routes:
-        - [[1.5, 3], [8.5, 3]]
+        - [[1.5, 3], [5, 4.5], [8.5, 3], [5, 1.5]]  # around the pillar
       behaviours: {avoid: 0.6, curious: 0.2, scared: 0.2}

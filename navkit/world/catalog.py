@@ -31,7 +31,17 @@ class UnknownWorldError(ScenarioError):
 
 def load_world(name_or_path: str) -> Scenario:
     """A built-in world by name (``lobby``), a generated BARN world (``barn-<n>``, n in
-    0..349, see :mod:`navkit.world.barn`) or any scenario file by path."""
+    0..349, see :mod:`navkit.world.barn`) or any scenario file by path, checked against its
+    own geometry (:mod:`navkit.world.checks`: raises :class:`ScenarioError` with one line a
+    problem)."""
+    from navkit.world.checks import check_scenario
+
+    sc = _load_world(name_or_path)
+    check_scenario(sc, name_or_path)
+    return sc
+
+
+def _load_world(name_or_path: str) -> Scenario:
     names = builtin_world_names()
     if name_or_path in names:
         return load_scenario(builtin_world_path(name_or_path))
