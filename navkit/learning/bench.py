@@ -198,7 +198,8 @@ def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
         rows.append({"stage": "dagger collection (learner drives, rvo labels)",
                      "workers": workers, "env_steps": meta["samples"],
                      "env_steps_per_s": round(meta["samples"] / wall, 1),
-                     "update_ms_per_sample": None})
+                     "update_ms_per_sample": None, "target_env_steps_per_s": None,
+                     "meets_target": None})
         files = shard_files(root / "collect")
         fit = FitConfig(epochs=1, batch_size=256)
         t = time.perf_counter()
@@ -206,7 +207,8 @@ def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
         wall = time.perf_counter() - t
         rows.append({"stage": "imitation fit (one thread, batch 256)", "workers": 1,
                      "env_steps": None, "env_steps_per_s": None,
-                     "update_ms_per_sample": round(1e3 * wall / state["samples"], 3)})
+                     "update_ms_per_sample": round(1e3 * wall / state["samples"], 3),
+                     "target_env_steps_per_s": None, "meets_target": None})
         cfg = PPOConfig(total_steps=1, legs_per_trial=legs, trials_per_iter=workers,
                         workers=workers, select_every=10**6, critic_warmup_iters=0,
                         select_trials=1, select_goals=1)

@@ -190,13 +190,14 @@ class LabellingPlanner(Planner):
         return self.learner.act(obs)
 
 
-def _learner(weights: str | None, kind: str = "cnn") -> Planner | None:
+def _learner(weights: str | None) -> Planner | None:
+    """The learned planner of a weight file (of the kind the file was trained as)."""
     if weights is None:
         return None
     from navkit.learning.policies import load_policy, planner_class
 
     _, _, info = load_policy(weights, check_manifest=False)
-    return planner_class(kind)(weights=weights, network=info["network"], threads=1)
+    return planner_class(info["kind"])(weights=weights, network=info["network"], threads=1)
 
 
 def _labelled_trial(job: tuple[TrialSpec, str | None, float, str]) -> dict[str, Any]:
