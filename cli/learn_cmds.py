@@ -35,7 +35,8 @@ def register(app: typer.Typer) -> None:
 
 
 class _Progress:
-    """A rich progress bar on a terminal; a line every ``every`` seconds otherwise."""
+    """A rich progress bar on a terminal; otherwise a line to stderr every ``every`` seconds
+    (done / total, rate, expected time left)."""
 
     def __init__(self, every: float = 30.0):
         self.every = every
@@ -43,6 +44,7 @@ class _Progress:
         self._bar: Any = None
         self._tasks: dict[str, Any] = {}
         self._last = 0.0
+        self._starts: dict[str, tuple[float, float]] = {}
 
     def __enter__(self) -> _Progress:
         if self.tty:
@@ -71,9 +73,13 @@ class _Progress:
             self._bar.update(self._tasks[desc], completed=done, total=total)
             return
         now = time.perf_counter()
+        first = self._starts.setdefault(desc, (now, done))
         if now - self._last >= self.every or done >= total:
             self._last = now
-            typer.echo(f"{time.strftime('%H:%M:%S')} {desc}: {int(done)}/{int(total)}")
+            rate = (done - first[1]) / (now - first[0]) if now > first[0] else 0.0
+            left = f", about {(total - done) / rate / 60:.0f} min left" if rate > 0 else ""
+            typer.echo(f"{time.strftime('%H:%M:%S')} {desc}: {int(done)}/{int(total)} "
+                       f"({rate:.1f}/s{left})", err=True)
 
 
 _OUT = typer.Option(DEFAULT_OUT, "--out", help="working folder for data, checkpoints, logs")

@@ -136,3 +136,25 @@ def test_fit_resumes_by_epoch_and_refuses_a_planted_checkpoint(tmp_path):
         load_state(tmp_path / "fit" / "optimizer.pt")
     with pytest.raises(WeightsError, match="not a weights-only"):
         fit_policy(tmp_path / "fit", files, FitConfig(epochs=3, batch_size=16), "cnn")
+
+
+def test_ppo_resume_refuses_a_planted_checkpoint(tmp_path, weights_file):
+    """A PPO stage folder with a pickle in place of its actor state is refused before
+    anything of it runs (the checkpoints are weights-only state dicts plus JSON)."""
+    from navkit.learning.policies import WeightsError
+    from navkit.learning.ppo import PPOConfig, train_ppo
+
+    init = weights_file("cnn", "cpu")
+    stage = tmp_path / "drlvo"
+    stage.mkdir()
+    (stage / "state.json").write_text(json.dumps({"iteration": 1, "steps": 10, "wall_s": 0.0,
+                                                  "best": None, "scores": [], "init": ""}))
+
+    class Exploit:
+        def __reduce__(self):
+            return (print, ("planted code ran",))
+
+    with open(stage / "actor.pt", "wb") as f:
+        pickle.dump(Exploit(), f)
+    with pytest.raises(WeightsError, match="actor.pt is not a weights-only"):
+        train_ppo(tmp_path, "drlvo", init, PPOConfig(total_steps=20, workers=1))
