@@ -411,12 +411,17 @@ def eval_cmd(
         _check_errors(rows)
 
 
+#: the largest wall-clock limit [s] (one week; SIGALRM's timer cannot take much more)
+MAX_WALL_LIMIT_S = 7 * 24 * 3600.0
+
+
 def _wall_limits(decision_s: float, leg_s: float) -> Any:
     from navkit.eval.limits import WallLimits
 
     for name, v in (("--decision-timeout", decision_s), ("--leg-timeout", leg_s)):
-        if not (v >= 0 and v < float("inf")):
-            fail([f"{name} {v}: give a number of seconds >= 0 (0: no limit)"])
+        if not (0 <= v <= MAX_WALL_LIMIT_S):
+            fail([f"{name} {v}: give a number of seconds from 0 to {MAX_WALL_LIMIT_S:.0f} "
+                  "(0: no limit)"])
     return WallLimits(decision_s or None, leg_s or None)
 
 

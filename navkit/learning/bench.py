@@ -124,7 +124,7 @@ def bench_planner_decision(repeats: int = 50) -> dict[str, Any]:
     obs = env.observation_
     s = _time(lambda: planner.act(obs), repeats)
     torch.set_num_threads(old)
-    kind = f"drlvo ({planner.params.network})"
+    kind = f"drlvo ({planner.load()[3]['network']})"
     return {"what": f"{kind} planner decision (features + network)", "threads": 1, "batch": 1,
             "ms": round(s * 1e3, 3), "target_ms": 3.0, "meets_target": bool(s * 1e3 <= 3.0)}
 

@@ -300,7 +300,7 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
         entry = {"kind": kind, "network": info["network"], "format": info["format"],
                  "features": info["features"], "command": record.get("command"),
                  "machine": record.get("machine"), "pipeline_wall_s": record.get("wall_s"),
-                 "stage_wall_s": summary.get("wall_s"), "training": summary.get("config"),
+                 "wall_s": summary.get("wall_s"), "training": summary.get("config"),
                  "selected_by": summary.get("best"),
                  "demos": {k: demos.get(k) for k in ("trials", "samples", "teacher_success")}}
         if kind == "cnn":

@@ -63,6 +63,8 @@ from navkit.planners.observation import Observation
 from navkit.robot import RobotSpec
 
 FORMAT = "navkit.learning/1"
+#: the network of the shipped default weights
+DEFAULT_NETWORK = "cpu"
 MANIFEST = "manifest.json"
 KINDS = ("drlvo", "drl", "cnn")
 
@@ -249,8 +251,9 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
 class LearnedParams(PlannerParams):
     """Parameters shared by the learned planners."""
 
-    network: Literal["cpu", "compact", "paper"] = Field(
-        "cpu", description="network variant [-]: 'cpu' (the CPU-shaped encoder of the "
+    network: Literal["cpu", "compact", "paper"] | None = Field(
+        None, description="network variant [-]; None: the weights file's, or 'cpu' for the "
+        "shipped file. 'cpu' (the CPU-shaped encoder of the "
         "same observation), 'compact' (the original's topology, narrowed) or 'paper' (the "
         "original 2.63 M-parameter network); each needs weights trained with it")
     weights: str | None = Field(None, description="weight file [path]; default: the shipped "
@@ -311,7 +314,8 @@ class _LearnedPlanner(Planner):
 
     def _weights_path(self) -> Path:
         p = self.params
-        return Path(p.weights) if p.weights else default_weights(self.kind, p.network)
+        return Path(p.weights) if p.weights else default_weights(self.kind,
+                                                                 p.network or DEFAULT_NETWORK)
 
     def data_digest(self) -> dict[str, str]:
         """The weight file's sha256 (a stored run is tied to the weights it ran)."""

@@ -11,6 +11,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from navkit.learning.policies import (  # noqa: E402
+    DEFAULT_NETWORK,
     CNNPlanner,
     DRLPlanner,
     DRLVOPlanner,
@@ -98,7 +99,7 @@ def test_paper_network_needs_its_own_weights(weights_file):
 
 @pytest.mark.parametrize("cls", [DRLVOPlanner, DRLPlanner, CNNPlanner])
 def test_shipped_weights_drive(cls, observation):
-    if not default_weights(cls.kind, cls.Params().network).exists():
+    if not default_weights(cls.kind, DEFAULT_NETWORK).exists():
         pytest.skip(f"no shipped {cls.kind} weights yet")
     p = cls()
     p.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
