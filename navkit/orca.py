@@ -326,19 +326,9 @@ def segment_obstacle_line(ax: float, ay: float, bx: float, by: float, vx: float,
     t_right = (vx - rcx) * rlx + (vy - rcy) * rly
     rt = r * inv_tau
     if (t < 0.0 and t_left < 0.0) or (single and t_left < 0.0 and t_right < 0.0):
-        wx, wy = vx - lcx, vy - lcy  # left cut-off circle
-        wl = math.hypot(wx, wy)
-        if wl < EPS:
-            return m
-        wx, wy = wx / wl, wy / wl
-        return _put(lines, m, lcx + rt * wx, lcy + rt * wy, wy, -wx)
+        return _cutoff_circle_line(lines, m, vx, vy, lcx, lcy, rt)  # left cut-off circle
     if t > 1.0 and t_right < 0.0:
-        wx, wy = vx - rcx, vy - rcy  # right cut-off circle
-        wl = math.hypot(wx, wy)
-        if wl < EPS:
-            return m
-        wx, wy = wx / wl, wy / wl
-        return _put(lines, m, rcx + rt * wx, rcy + rt * wy, wy, -wx)
+        return _cutoff_circle_line(lines, m, vx, vy, rcx, rcy, rt)  # right cut-off circle
     inf = math.inf
     d_cut = inf
     if not (t < 0.0 or t > 1.0 or single):
@@ -363,6 +353,20 @@ def segment_obstacle_line(ax: float, ay: float, bx: float, by: float, vx: float,
         return m
     dx, dy = -rlx, -rly
     return _put(lines, m, rcx - rt * dy, rcy + rt * dx, dx, dy)
+
+
+@njit(cache=True, inline="always")
+def _cutoff_circle_line(lines: np.ndarray, m: int, vx: float, vy: float, cx: float, cy: float,
+                        rt: float) -> int:
+    """The line of a cut-off circle of centre (cx, cy) and radius ``rt`` projected from the
+    velocity (vx, vy): through the circle's point nearest it, along its tangent; no line when
+    the velocity is the centre."""
+    wx, wy = vx - cx, vy - cy
+    wl = math.hypot(wx, wy)
+    if wl < EPS:
+        return m
+    wx, wy = wx / wl, wy / wl
+    return _put(lines, m, cx + rt * wx, cy + rt * wy, wy, -wx)
 
 
 @njit(cache=True, inline="always")

@@ -209,10 +209,9 @@ def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
                      "env_steps": None, "env_steps_per_s": None,
                      "update_ms_per_sample": round(1e3 * wall / state["samples"], 3),
                      "target_env_steps_per_s": None, "meets_target": None})
-        cfg = PPOConfig(total_steps=1, legs_per_trial=legs, trials_per_iter=workers,
-                        workers=workers, select_every=10**6, critic_warmup_iters=0,
-                        select_trials=1, select_goals=1)
-        cfg.total_steps = 2 * workers * legs * 200
+        cfg = PPOConfig(total_steps=2 * workers * legs * 200, legs_per_trial=legs,
+                        trials_per_iter=workers, workers=workers, select_every=10**6,
+                        critic_warmup_iters=0, select_trials=1, select_goals=1)
         train_ppo(root, "drlvo", weights, cfg, init_score={"success": 0.0,
                                                            "collision_static": 1.0})
         lines = (root / "drlvo" / "log.jsonl").read_text().splitlines()

@@ -73,7 +73,12 @@ class DemoSet:
 
     @classmethod
     def load(cls, paths: Sequence[Path | str]) -> DemoSet:
-        parts = [dict(np.load(p)) for p in paths]
+        return cls.merge([dict(np.load(p)) for p in paths])
+
+    @classmethod
+    def merge(cls, parts: Sequence[dict[str, np.ndarray]]) -> DemoSet:
+        """One set of the shards' arrays (as :meth:`DemoBuffer.arrays` wrote them), episodes
+        renumbered in order."""
         if not parts:
             raise ValueError("no demonstration files given")
         if len(parts) == 1:

@@ -93,9 +93,7 @@ class DRLVOEnv(gym.Env):
             lo, hi = peds
             peds = int(np.random.default_rng([seed, 2]).integers(lo, hi + 1))
         task = trial_task(TrialSpec(self.world, peds, self.legs, seed),
-                          random_goals=self.random_goals)
-        task = task.__class__(task.config.model_copy(update={"perception": self.perception}),
-                              task.scenario_json, task.trial)
+                          random_goals=self.random_goals, perception=self.perception)
         self.trial_ = Trial(task)
         self.leg_ = -1
         self.failed_ = False

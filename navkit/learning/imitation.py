@@ -132,8 +132,8 @@ def random_goal_sequence(scenario: Any, rng: np.random.Generator, count: int,
 
 
 def trial_task(spec: TrialSpec, planner: str = TEACHER, params: dict[str, Any] | None = None,
-               random_goals: bool = True) -> Any:
-    """The protocol TrialTask of a training trial (MHT perception, the protocol's
+               random_goals: bool = True, perception: str = "mht") -> Any:
+    """The protocol TrialTask of a training trial (MHT perception by default, the protocol's
     definitions); with ``random_goals`` the world's goals are replaced by a random sequence
     drawn from the trial's seed."""
     from navkit.eval.config import EvalConfig, scenario_digest
@@ -147,7 +147,7 @@ def trial_task(spec: TrialSpec, planner: str = TEACHER, params: dict[str, Any] |
         scenario = scenario.model_copy(update={"goals": goals})
     sj = scenario.model_dump_json()
     cfg = EvalConfig(planner=planner, planner_params=dict(params or {}), world=spec.world,
-                     world_digest=scenario_digest(sj), peds=spec.peds, perception="mht",
+                     world_digest=scenario_digest(sj), peds=spec.peds, perception=perception,
                      goals=spec.goals, seed=spec.seed)
     return TrialTask(cfg, sj, 0)
 
@@ -194,10 +194,11 @@ def _learner(weights: str | None) -> Planner | None:
     """The learned planner of a weight file (of the kind the file was trained as)."""
     if weights is None:
         return None
-    from navkit.learning.policies import load_policy, planner_class
+    from navkit.learning.policies import load_policy
+    from navkit.planners.base import get_planner
 
     _, _, info = load_policy(weights, check_manifest=False)
-    return planner_class(info["kind"])(weights=weights, network=info["network"], threads=1)
+    return get_planner(info["kind"])(weights=weights, network=info["network"], threads=1)
 
 
 def _labelled_trial(job: tuple[TrialSpec, str | None, float, str]) -> dict[str, Any]:
@@ -392,13 +393,10 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
 
 def _scored_trial(job: tuple[str, dict[str, Any], int, int, int]) -> list[dict[str, Any]]:
     from navkit.eval.protocol import run_trial
-    from navkit.learning.policies import planner_class
 
     kind, params, peds, goals, trial = job
     spec = TrialSpec("lobby", peds, goals, SELECT_SEED + trial)
-    task = trial_task(spec, planner=kind, params=params, random_goals=False)
-    planner = planner_class(kind)(params)
-    res = run_trial(task, planner=planner)
+    res = run_trial(trial_task(spec, planner=kind, params=params, random_goals=False))
     return [{"outcome": leg.outcome, "kind": leg.metrics.get("collision_kind"),
              "speed": leg.metrics.get("avg_speed_mps")} for leg in res.legs]
 

@@ -450,13 +450,6 @@ class CNNPlanner(_LearnedPlanner, name="cnn",
 
 __all__ = ["CNNPlanner", "DRLPlanner", "DRLVOPlanner", "FORMAT", "KINDS", "LearnedParams",
            "MAX_ABS_WEIGHT", "WeightsError", "check_archive", "check_manifests", "check_values",
-           "default_weights", "load_policy", "planner_class", "read_manifest", "save_policy",
+           "default_weights", "load_policy", "read_manifest", "save_policy",
            "sha256_file", "write_manifest_entry"]
 
-
-def planner_class(kind: str) -> type[_LearnedPlanner]:
-    """The learned planner class of a weight kind (``drlvo``, ``drl``, ``cnn``)."""
-    classes = {"drlvo": DRLVOPlanner, "drl": DRLPlanner, "cnn": CNNPlanner}
-    if kind not in classes:
-        raise ValueError(f"unknown learned planner kind {kind!r}; known: {', '.join(classes)}")
-    return classes[kind]
