@@ -158,11 +158,13 @@ def _parse_peds(peds: str | None) -> list[int | None]:
 @contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
     """SIGINT and SIGTERM stop the run as KeyboardInterrupt wherever they land, inside
-    compiled code too (see :mod:`navkit.eval.interrupts`)."""
-    from navkit.eval.interrupts import signals
+    compiled code too (see :mod:`navkit.eval.interrupts`). A signal Python had to drop (it
+    landed where no exception may leave) still stops the run when the block ends."""
+    from navkit.eval.interrupts import check, signals
 
     with signals():
         yield
+        check()
 
 
 def _fmt_rate(r: dict[str, Any], name: str) -> str:

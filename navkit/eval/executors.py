@@ -155,9 +155,12 @@ class ProcessExecutor:
         unstarted: list[TrialTask] = []
         pool = ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=ctx,
                                    initializer=_init_worker, initargs=(q,))
-        futures = {pool.submit(_worker_run, t): t for t in batch}
+        futures: dict[Any, TrialTask] = {}
         broken = False
         try:
+            # submitting starts the worker processes: an interrupt here must stop them too
+            for t in batch:
+                futures[pool.submit(_worker_run, t)] = t
             while futures:
                 done, _ = wait(list(futures), timeout=0.1, return_when=FIRST_COMPLETED)
                 self._drain(q, handle, started)
@@ -205,19 +208,18 @@ class ProcessExecutor:
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Stop the pool's worker processes now (SIGTERM, then SIGKILL after 2 s)."""
+    """Stop the pool's worker processes now. SIGKILL, not SIGTERM: a worker holds nothing to
+    save (its finished legs are already sent), and one forked just as the signal arrived still
+    carries the parent's handler, which ignores a second signal (see navkit.eval.interrupts)."""
     procs = list((getattr(pool, "_processes", None) or {}).values())
     for p in procs:
         try:
-            p.terminate()
+            p.kill()
         except Exception:  # noqa: BLE001
             pass
     for p in procs:
         try:
             p.join(2.0)
-            if p.is_alive():
-                p.kill()
-                p.join(2.0)
         except Exception:  # noqa: BLE001
             pass
 

@@ -12,11 +12,17 @@ failed leg or trial. Two things make the interrupt reliable:
 - :func:`is_interrupt` says whether an exception is (or was caused by) an interrupt, or the
   flag is set; the protocol re-raises such exceptions as ``KeyboardInterrupt`` instead of
   recording them, and :func:`check` raises it at every decision when the flag is set.
+
+When the signal lands where Python cannot let an exception out (a fork handler releasing
+logging's lock, a ``__del__``), the ``KeyboardInterrupt`` is dropped and Python would print
+"Exception ignored in ..." with a traceback; while :func:`signals` is active such a dropped
+interrupt prints nothing, and the flag stops the run at the next decision.
 """
 
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -68,6 +74,16 @@ def _handler(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+def _quiet_dropped_interrupt(default: Any) -> Any:
+    """An unraisable-exception hook that says nothing about an interrupt this module raised
+    and Python had to drop (the flag carries it on); everything else goes to ``default``."""
+    def hook(unraisable: Any) -> None:
+        if _FLAG.is_set() and isinstance(unraisable.exc_value, KeyboardInterrupt):
+            return
+        default(unraisable)
+    return hook
+
+
 @contextmanager
 def signals() -> Iterator[None]:
     """SIGINT and SIGTERM stop the run (see the module docstring); the flag is cleared on
@@ -77,11 +93,14 @@ def signals() -> Iterator[None]:
         return
     _FLAG.clear()
     old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    old_hook = sys.unraisablehook
+    sys.unraisablehook = _quiet_dropped_interrupt(old_hook)
     try:
         yield
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        sys.unraisablehook = old_hook
         _FLAG.clear()
 
 

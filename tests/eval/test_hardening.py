@@ -5,6 +5,8 @@ trial, and stores that are read-only or foreign are handled without damage."""
 from __future__ import annotations
 
 import json
+import os
+import signal
 import sqlite3
 import subprocess
 import sys
@@ -81,8 +83,50 @@ def test_interrupt_inside_the_planner_is_not_a_leg_error(monkeypatch):
         run_trial(trial_task(perception="ground-truth"))
 
 
+class _InterruptsItsOwnFinaliser:
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGINT)  # the handler runs here, where no exception may leave
+        for _ in range(100):
+            pass
+
+
+def test_an_interrupt_python_drops_prints_nothing_and_still_stops_the_run(capfd, monkeypatch):
+    monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)  # not pytest's
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.signals():
+            obj = _InterruptsItsOwnFinaliser()
+            del obj  # Python drops the KeyboardInterrupt raised inside __del__
+            assert interrupts.pending()
+            interrupts.check()
+    assert "Exception ignored" not in capfd.readouterr().err
+    assert not interrupts.pending()
+
+
+def test_an_interrupt_while_the_pool_starts_leaves_no_worker(monkeypatch):
+    """The interrupt lands between two submissions (the first has started the workers)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from navkit.eval.executors import ProcessExecutor
+
+    real = ProcessPoolExecutor.submit
+    calls = {"n": 0}
+
+    def submit(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(ProcessPoolExecutor, "submit", submit)
+    tasks = [trial_task(perception="ground-truth", trial=t) for t in range(3)]
+    with pytest.raises(KeyboardInterrupt):
+        ProcessExecutor(2).run(tasks, lambda ev: None)
+    assert multiprocessing.active_children() == []
+
+
 _LOOP = textwrap.dedent('''
-    import contextlib, io, json, os, random, signal, sys, threading, time
+    import contextlib, io, json, multiprocessing, os, random, signal, sys, threading, time
     sys.path.insert(0, {here!r})
     import planners_for_tests  # noqa: F401  (registers test-seek)
     import click
@@ -122,7 +166,8 @@ _LOOP = textwrap.dedent('''
         store = f"{{tmp}}/s{{i}}"
         sig = rng.choice([signal.SIGINT, signal.SIGTERM])
         workers = ["-j", "2"] if i % 4 == 3 else []
-        delay = rng.uniform(0.0, 1.5)
+        # half of them in the first 50 ms, while the pool starts its workers
+        delay = rng.uniform(0.0, 0.05) if rng.random() < 0.5 else rng.uniform(0.0, 1.5)
         sent = {{}}
 
         def fire():  # once the evaluation has started (the run is recorded in the store)
@@ -144,16 +189,18 @@ _LOOP = textwrap.dedent('''
                         "messages": err.count("interrupted:"),
                         "traceback": "Traceback" in err or "SystemError" in err,
                         "trial_failed": "trial failed" in err, "failed": failed,
-                        "mismatched": [list(k) for k in bad], "stored": len(got)}})
+                        "mismatched": [list(k) for k in bad], "stored": len(got),
+                        "children": len(multiprocessing.active_children())}})
     print(json.dumps(report))
 ''')
 
 
 @pytest.mark.slow
 def test_random_interrupts_always_stop_cleanly(tmp_path):
-    """24 SIGINT / SIGTERM at random times (a quarter with 2 worker processes): each run ends
-    with status 130 and one message within 2 s, nothing stored is wrong, no trial is marked
-    failed."""
+    """24 SIGINT / SIGTERM at random times, half of them in the first 50 ms (a quarter with 2
+    worker processes): each run ends with status 130 and one message within 2 s, no traceback
+    (not even Python's "Exception ignored" of an interrupt it had to drop), nothing stored is
+    wrong, no trial is marked failed, and no worker process outlives its run."""
     script = tmp_path / "loop.py"
     script.write_text(_LOOP.format(here=str(HERE), world=SMALL_WORLD))
     out = subprocess.run([sys.executable, str(script), str(tmp_path), "24"],
@@ -166,6 +213,7 @@ def test_random_interrupts_always_stop_cleanly(tmp_path):
         assert r["messages"] == 1 and not r["traceback"] and not r["trial_failed"], r
         assert not r["failed"] and not r["mismatched"], r
         assert r["latency"] < 2.0, r
+        assert r["children"] == 0, r
 
 
 # --------------------------------------------------------------------------- limits
