@@ -45,9 +45,11 @@ from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.planners.base import Command, Planner
 
 TEACHER = "rvo"
-#: Training worlds and their crowd-size ranges (the unseen test worlds are never used).
-TRAIN_WORLDS: dict[str, tuple[int, int]] = {"lobby": (5, 55), "hallway": (5, 35),
-                                            "open": (5, 30)}
+#: Training worlds and their crowd-size ranges; ``office`` is the family of generated office
+#: floors (``office-<k>`` for trial k, :mod:`navkit.world.offices`). The unseen test worlds
+#: are never used.
+TRAIN_WORLDS: dict[str, tuple[int, int]] = {"lobby": (5, 55), "office": (5, 35),
+                                            "hallway": (5, 35), "open": (5, 30)}
 TRAIN_SEED = 10_000_000
 SELECT_SEED = 20_000_000
 Progress = Callable[[float, float, str], None]
@@ -79,18 +81,21 @@ class TrialSpec:
 
 def training_trials(count: int, first: int, goals: int = 10,
                     worlds: dict[str, tuple[int, int]] | None = None) -> list[TrialSpec]:
-    """Trials ``first .. first + count - 1`` of the training distribution: worlds in turn
-    (lobby every other trial, the others sharing the rest), crowd sizes uniform in each
-    world's range. Trial ``k`` depends on ``k`` only."""
+    """Trials ``first .. first + count - 1`` of the training distribution: a third in the
+    lobby, a third on generated office floors (a new floor each trial), the rest in the other
+    worlds in turn; crowd sizes uniform in each world's range. Trial ``k`` depends on ``k``
+    only."""
     worlds = worlds or TRAIN_WORLDS
-    names = sorted(worlds)
-    others = [n for n in names if n != "lobby"] or names
+    main = [n for n in ("lobby", "office") if n in worlds]
+    others = [n for n in sorted(worlds) if n not in main] or main
     out = []
     for k in range(first, first + count):
         rng = np.random.default_rng([TRAIN_SEED, k])
-        name = "lobby" if ("lobby" in worlds and k % 2 == 0) else others[(k // 2) % len(others)]
+        slot = k % 3
+        name = main[slot] if slot < len(main) else others[(k // 3) % len(others)]
         lo, hi = worlds[name]
-        out.append(TrialSpec(name, int(rng.integers(lo, hi + 1)), goals, TRAIN_SEED + k))
+        world = f"office-{k}" if name == "office" else name
+        out.append(TrialSpec(world, int(rng.integers(lo, hi + 1)), goals, TRAIN_SEED + k))
     return out
 
 

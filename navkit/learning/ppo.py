@@ -79,7 +79,7 @@ ROLLOUT_TRIAL0 = 1_000_000
 class PPOConfig:
     """PPO settings (defaults: what ``navkit train all`` runs)."""
 
-    total_steps: int = 300_000
+    total_steps: int = 400_000
     legs_per_trial: int = 10
     trials_per_iter: int = 2
     n_epochs: int = 3

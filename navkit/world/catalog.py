@@ -31,9 +31,10 @@ class UnknownWorldError(ScenarioError):
 
 def load_world(name_or_path: str) -> Scenario:
     """A built-in world by name (``lobby``), a generated BARN world (``barn-<n>``, n in
-    0..349, see :mod:`navkit.world.barn`) or any scenario file by path, checked against its
-    own geometry (:mod:`navkit.world.checks`: raises :class:`ScenarioError` with one line a
-    problem)."""
+    0..349, see :mod:`navkit.world.barn`), a generated office floor (``office-<n>``, n >= 0,
+    :mod:`navkit.world.offices`; the learned planners train there) or any scenario file by
+    path, checked against its own geometry (:mod:`navkit.world.checks`: raises
+    :class:`ScenarioError` with one line a problem)."""
     from navkit.world.checks import check_scenario
 
     sc = _load_world(name_or_path)
@@ -52,6 +53,10 @@ def _load_world(name_or_path: str) -> Scenario:
             return barn.barn_scenario(name_or_path)
         except ValueError as exc:
             raise UnknownWorldError(name_or_path, [str(exc)]) from None
+    from navkit.world import offices
+
+    if offices.is_office_name(name_or_path):
+        return offices.office_scenario(name_or_path)
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
         return load_scenario(p)
@@ -59,4 +64,5 @@ def _load_world(name_or_path: str) -> Scenario:
     hint = f" Did you mean '{close[0]}'?" if close else ""
     raise UnknownWorldError(name_or_path, [
         f"world not found.{hint} Built-in worlds: {', '.join(names)}; BARN worlds barn-0 .. "
-        f"barn-{barn.N_WORLDS - 1}; or give a .yaml file."])
+        f"barn-{barn.N_WORLDS - 1}; generated office floors office-0, office-1, ...; or give a "
+        ".yaml file."])

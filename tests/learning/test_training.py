@@ -61,11 +61,13 @@ def test_training_trials_depend_on_their_index_only():
 
     a = training_trials(6, 10)
     assert training_trials(2, 12) == a[2:4]
-    assert {t.world for t in a} <= set(TRAIN_WORLDS)
-    assert not {t.world for t in a} & {"autolab", "cumberland", "freiburg", "square"}
+    families = {t.world.split("-")[0] for t in a}
+    assert families == set(TRAIN_WORLDS)  # six trials visit every training world
+    assert not families & {"autolab", "cumberland", "freiburg", "square"}
     for t in a:
-        lo, hi = TRAIN_WORLDS[t.world]
+        lo, hi = TRAIN_WORLDS[t.world.split("-")[0]]
         assert lo <= t.peds <= hi
+    assert [t.world for t in a if t.world.startswith("office")] == ["office-10", "office-13"]
 
 
 def test_labelling_planner_records_the_teachers_label_while_the_learner_drives(observation):
