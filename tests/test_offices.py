@@ -30,7 +30,7 @@ def test_every_floor_is_sound_and_has_doors_of_the_stated_widths(index):
     for y in {w[0][1] for w in sc.world.walls[1:] if w[0][1] == w[1][1]}:
         segs = sorted((w[0][0], w[1][0]) for w in sc.world.walls[1:]
                       if w[0][1] == w[1][1] == y)
-        gaps = [b[0] - a[1] for a, b in zip(segs, segs[1:])]
+        gaps = [b[0] - a[1] for a, b in zip(segs, segs[1:], strict=False)]
         assert segs[0][0] == lo and segs[-1][1] == hi
         assert gaps and all(DOOR_M[0] - 1e-3 <= g <= DOOR_M[1] + 1e-3 for g in gaps), gaps
     assert sc.crowd.groups and all(g.routes for g in sc.crowd.groups)
