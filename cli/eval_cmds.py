@@ -410,7 +410,7 @@ def eval_cmd(
         print_text(_barn_text(rows, fmt), fmt)
     else:
         _print_results(rows, fmt)
-        _check_errors(rows)
+        _check_errors(rows, frozenset(run_id for run_id, _ in report.failed_trials))
 
 
 #: the largest wall-clock limit [s] (one week; SIGALRM's timer cannot take much more)
@@ -427,19 +427,27 @@ def _wall_limits(decision_s: float, leg_s: float) -> Any:
     return WallLimits(decision_s or None, leg_s or None)
 
 
-#: exit status of ``navkit eval`` when every leg of a configuration ended in error
+#: exit status of ``navkit eval`` when every leg of a configuration ended in error, or every
+#: trial of it failed (nothing was measured)
 ALL_LEGS_ERRORED = 3
 
 
-def _check_errors(rows: list[dict[str, Any]]) -> None:
+def _check_errors(rows: list[dict[str, Any]], failed_runs: frozenset[str] = frozenset()) -> None:
     """A warning per run with legs that ended in error; exit :data:`ALL_LEGS_ERRORED` when
-    every leg of a configuration did (the results were printed and stored all the same)."""
+    every leg of a configuration did, or when a configuration whose trials failed in this
+    command (``failed_runs``) has no complete trial (the results were printed and stored all
+    the same)."""
     failed = False
     for r in rows:
         n, bad = r.get("legs") or 0, r.get("errors") or 0
+        what = f"run {r['run_id']} ({r.get('label') or r['planner']})"
+        if not r.get("trials") and r["run_id"] in failed_runs:
+            failed = True
+            _note(f"error: {what}: every trial failed (see the warnings above): nothing was "
+                  "measured")
+            continue
         if not bad:
             continue
-        what = f"run {r['run_id']} ({r.get('label') or r['planner']})"
         if bad == n:
             failed = True
             _note(f"error: {what}: every one of its {n} legs ended in error: "

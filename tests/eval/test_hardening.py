@@ -255,8 +255,10 @@ def test_bad_limits_are_refused(tmp_path):
 ])
 def test_a_planner_exiting_the_process_costs_its_trial(tmp_path, how, message):
     res = _eval(tmp_path / "s", "-P", f"how={how}", planner="hardening_planners:Exiting")
-    assert res.exit_code == 0, res.output
     assert f"trial 0 failed: trial failed: PlannerExited: {message}" in res.stderr
+    # its only trial failed: nothing was measured, which is not a result
+    assert res.exit_code == 3, res.output
+    assert "every trial failed (see the warnings above): nothing was measured" in res.stderr
     from navkit.eval.store import Store
 
     with Store(tmp_path / "s") as st:
