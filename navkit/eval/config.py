@@ -100,7 +100,8 @@ class EvalConfig(BaseModel):
     planner_data: dict[str, str] = Field(default_factory=dict,
                                          description="digests of the planner's data, e.g. "
                                          "its weight file's sha256 (Planner.data_digest)")
-    world: str = Field(description="built-in world name or scenario file")
+    world: str = Field(description="built-in or generated world name, or the scenario name of "
+                       "a world from a file (navkit.eval.runner.world_label)")
     world_digest: str = Field(description="hash of the scenario's content")
     peds: int = Field(ge=0, le=MAX_PEDS, description="crowd size")
     perception: Perception = "mht"

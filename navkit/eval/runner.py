@@ -66,6 +66,23 @@ def _split_params(planner: str, assignments: Sequence[str], all_planners: Sequen
     return out
 
 
+def world_label(world: str, scenario: Any) -> str:
+    """How a run names its world: a built-in or generated world by its name; a world from a
+    file by the scenario's own ``name``, not the file's path, so that the run id depends on the
+    file's content (the configuration also holds its digest) and not on where the file lies.
+    A file whose scenario takes a built-in world's name gets its digest's first 8 hex digits
+    appended, so that it never reads as the built-in world."""
+    from navkit.world import barn, offices
+    from navkit.world.catalog import builtin_world_names
+
+    builtin = builtin_world_names()
+    if world in builtin or barn.is_barn_name(world) or offices.is_office_name(world):
+        return world
+    name = scenario.name
+    taken = name in builtin or barn.is_barn_name(name) or offices.is_office_name(name)
+    return f"{name}@{scenario_digest(scenario.model_dump_json())[:8]}" if taken else name
+
+
 def prepare(planner: str, world: str, peds: int | None = None, perception: str = "mht",
             goals: int | None = None, seed: int = 0, params: Sequence[str] = (),
             protocol: ProtocolConfig | None = None, all_planners: Sequence[str] | None = None
@@ -111,7 +128,8 @@ def prepare(planner: str, world: str, peds: int | None = None, perception: str =
         raise EvalError(f"--goals {goals}: legs per trial must lie in 1..10000")
     js = scenario.model_dump_json()
     cfg = EvalConfig(planner=planner, planner_params=p.model_dump(mode="json"),
-                     planner_data=dict(data), world=world, world_digest=scenario_digest(js),
+                     planner_data=dict(data), world=world_label(world, scenario),
+                     world_digest=scenario_digest(js),
                      peds=n_peds, perception=perception, goals=goals, seed=seed,
                      protocol=protocol)
     return Prepared(cfg, js, planner_source(cls))

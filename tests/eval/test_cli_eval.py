@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from pathlib import Path
 
 import pytest
 from evalhelpers import SMALL_WORLD
@@ -263,3 +264,24 @@ def test_bench_eval_reports_times_against_the_bare_simulation():
     (row,) = json.loads(res.stdout)
     assert row["legs"] == 1 and row["steps"] > 0
     assert row["cpu_ms_per_step"] > 0 and row["vs_sim_only"] > 0
+
+
+def test_a_world_file_is_named_by_its_scenario_and_identified_by_its_content(tmp_path):
+    """Issue 17.6: the same file in two places is one run; a copy that takes a built-in
+    world's name does not read as that world."""
+    import shutil
+
+    from navkit.eval.runner import prepare
+
+    a, b = tmp_path / "a" / "room.yaml", tmp_path / "b" / "other-name.yaml"
+    for p in (a, b):
+        p.parent.mkdir()
+        shutil.copy(SMALL_WORLD, p)
+    pa, pb = (prepare("test-seek", str(p), 2, "ground-truth", 1) for p in (a, b))
+    assert pa.config.world == pb.config.world == "small-room"
+    assert pa.config.run_id == pb.config.run_id
+    lobby = tmp_path / "lobby.yaml"
+    lobby.write_text(Path(SMALL_WORLD).read_text().replace("name: small-room", "name: lobby"))
+    pl = prepare("test-seek", str(lobby), 2, "ground-truth", 1)
+    assert pl.config.world.startswith("lobby@") and len(pl.config.world) == len("lobby@") + 8
+    assert prepare("test-seek", "lobby", 2, "ground-truth", 1).config.world == "lobby"
