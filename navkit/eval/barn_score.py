@@ -39,7 +39,7 @@ DEFAULT_SEED = 20220523  # the first day of ICRA 2022
 
 
 def optimal_time(path_length_m: float, top_speed: float = BARN_TOP_SPEED) -> float:
-    """The reference path's length [m] at ``top_speed`` [m/s] [s]."""
+    """The time [s] to drive the reference path's length [m] at ``top_speed`` [m/s]."""
     if path_length_m <= 0 or top_speed <= 0:
         raise ValueError("path length and top speed must be positive")
     return path_length_m / top_speed

@@ -68,7 +68,7 @@ class FeatureConfig:
     fov: Literal["front", "full"] = "front"
     """'front': the beams within +/-90 deg; 'full': every beam (BARN / Jackal)"""
     range_scale: float = 30.0
-    """ranges in [0, range_scale] map to [-1, 1] [m]"""
+    """ranges [m] in [0, range_scale] map to [-1, 1]"""
     invalid: Literal["max", "zero"] = "max"
     """NaN/inf returns read as the scan's range_max ('max') or as 0 m ('zero', the original)"""
     grid_cells: int = 80

@@ -52,7 +52,7 @@ from navkit.planners.observation import Observation
 
 @njit(cache=True)
 def forward_speed_interval(lines: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
-    """Forward speeds s in [lo, hi] [m/s] for which (s, 0) satisfies every half-plane.
+    """Forward speeds s [m/s] in [lo, hi] for which (s, 0) satisfies every half-plane.
 
     Returns (lo', hi'); empty when lo' > hi'.
     """
