@@ -813,8 +813,8 @@ def reproduce_cmd(
 ) -> None:
     """Run every configuration of the paper's Tables II-IV and Fig. 6; write a report folder
     (README.md with our numbers beside the paper's, histograms, trajectories)."""
-    from navkit.eval.reproduce import available_planner_names, configurations, write_report
     from navkit.eval.runner import prepare
+    from navkit.report.reproduce import available_planner_names, configurations, write_report
 
     perception = choose(perception, PERCEPTIONS, "--perception")
     table = [choose(t, ("densities", "environments25", "environments35"), "--table")

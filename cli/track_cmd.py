@@ -93,7 +93,7 @@ def track(world: str = typer.Option("lobby", "--world", help="built-in world nam
         print_rows([{h: _clean(r)[k] for k, h in TABLE_COLUMNS.items()} for r in rows], "table")
     if out is not None:
         from navkit.sensors.detector import make_detector
-        from navkit.sim.engine import static_world
+        from navkit.world.static_world import static_world
 
         sensor = make_detector(detector)
         fov = (sensor.fov if detector == "camera"

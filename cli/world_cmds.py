@@ -22,9 +22,9 @@ def worlds(fmt: str = typer.Option("table", "--format", help="table | json | csv
                                            "BARN world (barn-0 .. barn-349) with its "
                                            "difficulty metrics")) -> None:
     """List the built-in worlds: name, size, obstacles, default crowd."""
-    from navkit.sim.engine import static_world
     from navkit.world.barn import catalog_note, catalog_rows
     from navkit.world.catalog import builtin_world_names, load_world
+    from navkit.world.static_world import static_world
 
     fmt = choose(fmt, ("table", "json", "csv", "md"), "--format")
     rows = []
@@ -52,8 +52,8 @@ def show(world: str = typer.Argument(..., help="built-in world name or scenario 
          ) -> None:
     """Draw a world's map with its goals and pedestrian routes."""
     from navkit.report.drawing import save_scenario_figure
-    from navkit.sim.engine import static_world
     from navkit.world.catalog import load_world
+    from navkit.world.static_world import static_world
 
     sc = guarded(lambda: load_world(world_name(world)))
     save_scenario_figure(sc, static_world(sc)[0], out)

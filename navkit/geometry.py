@@ -300,3 +300,10 @@ def rotate_vectors(vectors: np.ndarray, theta: float) -> np.ndarray:
     c, s = math.cos(theta), math.sin(theta)
     v = np.asarray(vectors, dtype=float)
     return np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], axis=1)
+
+
+def path_length(path: np.ndarray | None) -> float:
+    """Length [m] of a polyline (K, 2); 0 for None or fewer than two points."""
+    if path is None or len(path) < 2:
+        return 0.0
+    return float(np.sum(np.hypot(*np.diff(path, axis=0).T)))

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from navkit.robot import JACKAL, TURTLEBOT2, Unicycle, integrate_unicycle
+from navkit.contract import JACKAL, TURTLEBOT2, Unicycle, integrate_unicycle
+from navkit.geometry import path_length
 from navkit.scenario import parse_scenario
-from navkit.world.grid import OccupancyGrid, path_length
 from navkit.world.pure_pursuit import PurePursuit
 from navkit.world.static_map import StaticMap
 
@@ -61,7 +61,7 @@ def test_clearance_is_signed():
 
 def test_astar_goes_around_the_wall():
     smap = StaticMap.from_geometry(_walled_room().world)
-    grid = OccupancyGrid.from_map(smap, 0.1)
+    grid = smap.occupancy_grid(0.1)
     path = grid.plan((2.5, 1.0), (7.5, 1.0), inflation=0.35)
     assert path is not None
     assert np.allclose(path[0], (2.5, 1.0)) and np.allclose(path[-1], (7.5, 1.0))

@@ -8,9 +8,9 @@ import functools
 import numpy as np
 import pytest
 
+from navkit.contract import OccupancyGrid
 from navkit.scenario import Scenario
 from navkit.world.catalog import builtin_world_names, load_world
-from navkit.world.grid import OccupancyGrid
 from navkit.world.static_map import StaticMap
 
 WORLDS = builtin_world_names()
@@ -31,7 +31,7 @@ def world(name: str) -> tuple[Scenario, StaticMap, OccupancyGrid]:
     """The scenario, its static map and its 0.1 m occupancy grid, built once per world."""
     sc = load_world(name)
     smap = StaticMap.from_geometry(sc.world)
-    return sc, smap, OccupancyGrid.from_map(smap, 0.1)
+    return sc, smap, smap.occupancy_grid(0.1)
 
 
 def test_expected_worlds_are_shipped():

@@ -12,8 +12,8 @@ import math
 import numpy as np
 from pydantic import Field
 
+from navkit.contract import RobotSpec
 from navkit.planners import Command, CommandDebug, Observation, Planner, PlannerParams
-from navkit.robot import RobotSpec
 from navkit.testing import check_planner
 
 

@@ -16,7 +16,7 @@ from navkit.crowd.behaviours import (
 from navkit.crowd.orca_crowd import OrcaCrowdParams, orca_velocities, pack_orca_params
 from navkit.crowd.social_force import SocialForceParams, integrate, pack_params, social_forces
 from navkit.crowd.spawning import CrowdLayout
-from navkit.sim.physics import constrain_pedestrians
+from navkit.crowd.walls import constrain_pedestrians
 from navkit.world.static_index import StaticIndex
 
 WAYPOINT_RADIUS = 0.6  # [m] a waypoint counts as reached within this distance

@@ -44,15 +44,14 @@ from typing import Any
 
 import numpy as np
 
+from navkit.contract import Observation, Tracks
 from navkit.eval import interrupts, limits
 from navkit.eval.config import EvalConfig, ProtocolConfig
 from navkit.eval.metrics import STEP_COLUMNS, clearance_and_ttc, leg_metrics
-from navkit.planners.observation import Observation
+from navkit.geometry import path_length
 from navkit.scenario import Scenario
 from navkit.sim.observe import ScanHistory, build_observation
 from navkit.sim.seeding import named_stream
-from navkit.tracking.tracks import Tracks
-from navkit.world.grid import path_length
 from navkit.world.pure_pursuit import PurePursuit
 
 OUTCOMES = ("success", "collision", "timeout", "error", "aborted")

@@ -36,9 +36,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from navkit.contract import Command
 from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.learning.rewards import leg_end_reward, protocol_reward_config, step_reward
-from navkit.planners.base import Command
 
 ENV_ID = "navkit/DRLVO-v0"
 DRL_ENV_ID = "navkit/DRL-v0"

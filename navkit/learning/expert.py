@@ -29,8 +29,8 @@ import math
 import numpy as np
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
-from navkit.planners.observation import Observation
+from navkit.contract import Command, CommandDebug, Observation
+from navkit.planners.base import Planner, PlannerParams
 
 
 class ExpertPlanner(Planner, name="expert",

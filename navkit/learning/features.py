@@ -47,7 +47,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from navkit.planners.observation import Observation
+from navkit.contract import Observation
 
 #: Image side of the network input [cells].
 IMAGE_SIZE = 80

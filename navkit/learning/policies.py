@@ -374,7 +374,7 @@ class _LearnedPlanner(Planner):
     def _barn_view(self, obs: Observation) -> Observation:
         """The observation as the BARN deployment feeds it: no pedestrians, the sub-goal at
         ``barn_lookahead`` on the path (robot frame, so pursued from the origin)."""
-        from navkit.tracking.tracks import Tracks
+        from navkit.contract import Tracks
         from navkit.world.pure_pursuit import PurePursuit
 
         sub = obs.subgoal

@@ -4,10 +4,11 @@ Importing this package registers the built-ins: ``pure-pursuit``, ``dwa``, ``vo`
 ``orca``, ``mpc``, ``sfm``, ``rpp``, ``mppi`` and ``teb``. See ``docs/planners.md``.
 """
 
+# The contract's planner-facing types are re-exported here: user planners written against the
+# documentation import them from navkit.planners (see navkit/contract.py).
+from navkit.contract import Command, CommandDebug, LaserScan, Observation
 from navkit.planners.base import (
     ENTRY_POINT_GROUP,
-    Command,
-    CommandDebug,
     Planner,
     PlannerNotFoundError,
     PlannerParams,
@@ -20,7 +21,6 @@ from navkit.planners.base import (
 from navkit.planners.dwa import DWAPlanner
 from navkit.planners.mpc import MPCPlanner
 from navkit.planners.mppi import MPPIPlanner
-from navkit.planners.observation import LaserScan, Observation
 from navkit.planners.orca import ORCAPlanner
 from navkit.planners.pure_pursuit import PurePursuitPlanner
 from navkit.planners.rpp import RPPPlanner

@@ -1,10 +1,10 @@
 """The planner interface: ``Command``, ``PlannerParams``, ``Planner`` and the planner registry.
 
-A planner turns one :class:`~navkit.planners.observation.Observation` (robot frame) into one
-:class:`Command` (v [m/s], w [rad/s]). Hyperparameters live in a nested pydantic ``Params``
-model (one declaration gives default, validation, description with units, JSON schema and the
-YAML / ``-P key=value`` key); episode state is created in :meth:`Planner.reset` and named with a
-trailing underscore (``self.history_``).
+A planner turns one :class:`~navkit.contract.Observation` (robot frame) into one
+:class:`~navkit.contract.Command` (v [m/s], w [rad/s]). Hyperparameters live in a nested
+pydantic ``Params`` model (one declaration gives default, validation, description with units,
+JSON schema and the YAML / ``-P key=value`` key); episode state is created in
+:meth:`Planner.reset` and named with a trailing underscore (``self.history_``).
 
 Registration is a class keyword::
 
@@ -26,48 +26,19 @@ import os
 import re
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from navkit.planners.observation import Observation
-from navkit.robot import RobotSpec
+# Command and CommandDebug are defined in navkit.contract; they stay importable from here
+# (re-exported in __all__) because planners written against the documentation import them
+# from navkit.planners.base.
+from navkit.contract import Command, CommandDebug, Observation, RobotSpec
 
 ENTRY_POINT_GROUP = "navkit.planners"
 _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_.-]*$")
-
-
-@dataclass(frozen=True)
-class CommandDebug:
-    """What a planner may report next to its command, for plots, logs and tests.
-
-    - ``trajectory`` (K, 2): the positions the planner predicts for the robot, robot frame [m].
-    - ``sample``: the chosen sample in the planner's own decision space (a holonomic velocity
-      (2,) [m/s] for the velocity-obstacle planners, (v [m/s], w [rad/s]) for DWA).
-    - ``fallback``: why a safe fallback command replaced the planner's answer, or None.
-    - ``info``: further named numbers (cost, solver iterations, solve time [ms], ...).
-    """
-
-    trajectory: np.ndarray | None = None
-    sample: np.ndarray | None = None
-    fallback: str | None = None
-    info: Mapping[str, float] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class Command:
-    """A velocity command: forward speed ``v`` [m/s] and turn rate ``w`` [rad/s]."""
-
-    v: float
-    w: float
-    debug: CommandDebug | None = None
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "v", float(self.v))
-        object.__setattr__(self, "w", float(self.w))
 
 
 class PlannerParams(BaseModel):
@@ -189,6 +160,8 @@ def _register(cls: type[Planner], name: str) -> None:
 #: importing the planners does not import the learning stack (and the learning stack, which
 #: imports the planner interface, does not import itself in a circle).
 _DEFERRED_BUILTINS = {
+    "a1-rc": "navkit.learning.policies:A1RCPlanner",
+    "a1-rd": "navkit.learning.policies:A1RDPlanner",
     "cnn": "navkit.learning.policies:CNNPlanner",
     "drl": "navkit.learning.policies:DRLPlanner",
     "drlvo": "navkit.learning.policies:DRLVOPlanner",
@@ -377,3 +350,8 @@ def parse_params(cls: type[Planner], assignments: Sequence[str],
         value = value.strip()
         values[key] = None if value.lower() in ("none", "null") else value
     return validate_params(cls, values)
+
+
+__all__ = ["ENTRY_POINT_GROUP", "Command", "CommandDebug", "Planner", "PlannerNotFoundError",
+           "PlannerParams", "PlannerParamsError", "available_planners", "get_planner",
+           "parse_params", "validate_params"]

@@ -18,11 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from navkit.contract import TURTLEBOT2, Observation, RobotSpec, Unicycle
 from navkit.geometry import box_segments, polygon_segments
 from navkit.planners.base import get_planner
-from navkit.planners.observation import Observation
-from navkit.robot import TURTLEBOT2, RobotSpec, Unicycle
-from navkit.testing import static_grid, synthetic_observation
+from navkit.planners.synthetic import static_grid, synthetic_observation
 
 #: Planners timed by default: every built-in, and MPC with both solvers.
 DEFAULT_PLANNERS: tuple[str | tuple[str, Mapping[str, Any]], ...] = (

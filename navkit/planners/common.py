@@ -17,11 +17,9 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
+from navkit.contract import LaserScan, RobotSpec, Tracks
 from navkit.geometry import wrap_angle
 from navkit.planners.base import PlannerParams
-from navkit.planners.observation import LaserScan
-from navkit.robot import RobotSpec
-from navkit.tracking.tracks import Tracks
 
 
 class CrowdParams(PlannerParams):

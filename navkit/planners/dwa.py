@@ -42,9 +42,9 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
+from navkit.contract import Command, CommandDebug, Observation
+from navkit.planners.base import Planner, PlannerParams
 from navkit.planners.common import unicycle_rollout
-from navkit.planners.observation import Observation
 
 LETHAL = 254
 INSCRIBED = 253

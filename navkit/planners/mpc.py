@@ -63,10 +63,9 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner
+from navkit.contract import Command, CommandDebug, Observation, RobotSpec
+from navkit.planners.base import Planner
 from navkit.planners.common import CrowdParams, nearby_tracks, obstacle_points, pedestrian_radii
-from navkit.planners.observation import Observation
-from navkit.robot import RobotSpec
 
 _DIST_EPS = 1e-6  # [m^2] smooths |p - o| at p = o
 _LIN_SPEED = 0.1  # [-] least forward speed of the OSQP linearisation point, times v_max

@@ -54,7 +54,8 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner
+from navkit.contract import Command, CommandDebug, Observation, RobotSpec
+from navkit.planners.base import Planner
 from navkit.planners.common import (
     CrowdParams,
     nearby_tracks,
@@ -64,8 +65,6 @@ from navkit.planners.common import (
 )
 from navkit.planners.dwa import local_plan
 from navkit.planners.mpc import rollout
-from navkit.planners.observation import Observation
-from navkit.robot import RobotSpec
 
 #: weights passed to :func:`score_rollouts`, in this order
 CRITICS = ("collision_cost", "collision_margin_distance", "critical_weight", "repulsion_weight",

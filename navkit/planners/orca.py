@@ -37,8 +37,9 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
+from navkit.contract import Command, CommandDebug, Observation
 from navkit.orca import EPS, all_feasible, det2, orca_line, solve_orca
-from navkit.planners.base import Command, CommandDebug, Planner
+from navkit.planners.base import Planner
 from navkit.planners.common import (
     SteeringParams,
     holonomic_to_unicycle,
@@ -47,7 +48,6 @@ from navkit.planners.common import (
     preferred_velocity,
     unicycle_rollout,
 )
-from navkit.planners.observation import Observation
 
 
 @njit(cache=True)

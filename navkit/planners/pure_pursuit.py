@@ -16,9 +16,9 @@ import math
 
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
+from navkit.contract import Command, CommandDebug, Observation
+from navkit.planners.base import Planner, PlannerParams
 from navkit.planners.common import unicycle_rollout
-from navkit.planners.observation import Observation
 
 
 class PurePursuitPlanner(Planner, name="pure-pursuit",

@@ -42,10 +42,10 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
+from navkit.contract import Command, CommandDebug, Observation
+from navkit.planners.base import Planner, PlannerParams
 from navkit.planners.common import unicycle_rollout
 from navkit.planners.dwa import local_plan
-from navkit.planners.observation import Observation
 
 
 def carrot(path: np.ndarray, subgoal: np.ndarray, lookahead: float) -> np.ndarray:

@@ -32,7 +32,8 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
+from navkit.contract import Command, CommandDebug, Observation
+from navkit.planners.base import Planner, PlannerParams
 from navkit.planners.common import (
     border_points,
     holonomic_to_unicycle,
@@ -40,7 +41,6 @@ from navkit.planners.common import (
     preferred_velocity,
     unicycle_rollout,
 )
-from navkit.planners.observation import Observation
 
 
 @njit(cache=True)

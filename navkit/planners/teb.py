@@ -54,7 +54,8 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner
+from navkit.contract import Command, CommandDebug, Observation, RobotSpec
+from navkit.planners.base import Planner
 from navkit.planners.common import (
     CrowdParams,
     nearby_tracks,
@@ -62,8 +63,6 @@ from navkit.planners.common import (
     reachable_tracks,
 )
 from navkit.planners.mpc import _slots_for, slot_ladder
-from navkit.planners.observation import Observation
-from navkit.robot import RobotSpec
 
 _FAR = 1e3  # [m] position of an unused obstacle slot (its radius is 0: inactive, but finite)
 _DIST_EPS = 1e-6  # [m^2] smooths |p - q| at p = q

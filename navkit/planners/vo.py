@@ -24,7 +24,8 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
-from navkit.planners.base import Command, CommandDebug, Planner
+from navkit.contract import Command, CommandDebug, Observation, RobotSpec
+from navkit.planners.base import Planner
 from navkit.planners.common import (
     SteeringParams,
     holonomic_to_unicycle,
@@ -34,8 +35,6 @@ from navkit.planners.common import (
     time_to_collision,
     unicycle_rollout,
 )
-from navkit.planners.observation import Observation
-from navkit.robot import RobotSpec
 
 #: Number of forward speeds tried, from the mapped speed down to zero, for the realised velocity.
 _FORWARD_CHECKS = 5

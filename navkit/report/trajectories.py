@@ -25,7 +25,7 @@ def save_trajectories(store: Any, run_id: str, trial: int, out: Path) -> int:
 
     from navkit.report.drawing import draw_map
     from navkit.scenario import Scenario
-    from navkit.sim.engine import static_world
+    from navkit.world.static_world import static_world
 
     cfg = store.config(run_id)
     legs = [lg for lg in store.legs(run_id, complete_only=False) if lg["trial"] == trial]

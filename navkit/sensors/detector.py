@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from navkit.geometry import distances_to_static, rotate_into_frame, segment_blocked
 
 if TYPE_CHECKING:
-    from navkit.planners.observation import LaserScan
+    from navkit.contract import LaserScan
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,9 @@
 """Simulated planar lidar: ray casting against walls, obstacles and pedestrians, with noise.
 
 Defaults are the Hokuyo UTM-30LX of DRL-VO's Turtlebot (1080 beams over 270 deg, 0.1-30 m);
-the Jackal profile uses a UTM-10LX (720 beams, 270 deg, 10 m). A beam returns ``inf`` when
-nothing lies within range, when the hit is closer than the minimum range, or when it drops out.
+the Jackal profile uses a UTM-10LX (720 beams, 270 deg, 10 m; :data:`navkit.contract.JACKAL_LIDAR`).
+A beam returns ``inf`` when nothing lies within range, when the hit is closer than the minimum
+range, or when it drops out.
 """
 
 from __future__ import annotations
@@ -14,9 +15,6 @@ from numba import njit
 
 from navkit.geometry import cast_scan
 from navkit.scenario import LidarConfig
-
-#: The Jackal's lidar (BARN challenge): Hokuyo UTM-10LX.
-JACKAL_LIDAR = LidarConfig(beams=720, fov_deg=270.0, range_min=0.1, range_max=10.0)
 
 
 class Lidar:

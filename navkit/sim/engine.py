@@ -8,22 +8,19 @@ immutable :class:`Snapshot` that rendering, perception and metrics read.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from navkit.contract import RobotSpec, Unicycle, robot_spec
 from navkit.crowd.crowd import Crowd
 from navkit.crowd.spawning import spawn_crowd
-from navkit.robot import RobotSpec, Unicycle, robot_spec
-from navkit.scenario import LidarConfig, Scenario, WorldGeometry
+from navkit.scenario import LidarConfig, Scenario
 from navkit.sensors.lidar import Lidar
 from navkit.sensors.odometry import Odometry
 from navkit.sim.physics import CollisionEvent, RobotContacts
 from navkit.sim.seeding import SeedLike, as_seed_sequence, named_stream
-from navkit.world.grid import OccupancyGrid
-from navkit.world.static_index import StaticIndex
-from navkit.world.static_map import StaticMap
+from navkit.world.static_world import static_world
 
 
 @dataclass(frozen=True)
@@ -49,19 +46,6 @@ class Snapshot:
     scan_angle_increment: float
     collisions: tuple[CollisionEvent, ...]
     in_contact: bool
-
-
-@functools.lru_cache(maxsize=32)
-def _static_world(world_json: str) -> tuple[StaticMap, OccupancyGrid, StaticIndex]:
-    geo = WorldGeometry.model_validate_json(world_json)
-    static_map = StaticMap.from_geometry(geo)
-    return static_map, OccupancyGrid.from_map(static_map, 0.1), StaticIndex.build(static_map)
-
-
-def static_world(scenario: Scenario) -> tuple[StaticMap, OccupancyGrid, StaticIndex]:
-    """The scenario's static map, its 0.1 m occupancy grid and its spatial index (cached per
-    geometry, so many simulations of one world share them)."""
-    return _static_world(scenario.world.model_dump_json())
 
 
 class Simulation:
@@ -160,4 +144,4 @@ class Simulation:
             collisions=events, in_contact=bool(self.contacts.touching))
 
 
-__all__ = ["Simulation", "Snapshot", "static_world"]
+__all__ = ["Simulation", "Snapshot"]

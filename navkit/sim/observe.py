@@ -23,10 +23,7 @@ from collections import deque
 
 import numpy as np
 
-from navkit.planners.observation import LaserScan, Observation
-from navkit.robot import RobotSpec
-from navkit.tracking.tracks import Tracks
-from navkit.world.grid import OccupancyGrid
+from navkit.contract import LaserScan, Observation, OccupancyGrid, RobotSpec, Tracks
 
 #: Scans kept in the history: 10 scans at 20 Hz (0.5 s), DRL-VO's lidar history.
 SCAN_HISTORY = 10

@@ -39,9 +39,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.stats import chi2
 
+from navkit.contract import Tracks
 from navkit.sensors.detector import Detections
 from navkit.tracking import kalman
-from navkit.tracking.tracks import Tracks
 
 
 class BaseTrackerConfig(BaseModel):

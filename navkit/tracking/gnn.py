@@ -18,10 +18,10 @@ import math
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from navkit.contract import Tracks
 from navkit.sensors.detector import Detections
 from navkit.tracking import kalman
 from navkit.tracking.base import Tracker, TrackerConfig, TrackScorer, make_tracks
-from navkit.tracking.tracks import Tracks
 
 
 def best_assignment(gain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from navkit.contract import Tracks
 from navkit.sensors.detector import Detections
 from navkit.tracking.base import BaseTrackerConfig, Tracker
-from navkit.tracking.tracks import Tracks
 
 
 class GroundTruthConfig(BaseTrackerConfig):

@@ -61,11 +61,11 @@ from pydantic import Field
 from scipy.optimize import linear_sum_assignment
 from scipy.stats import chi2
 
+from navkit.contract import Tracks
 from navkit.sensors.detector import Detections
 from navkit.tracking import kalman
 from navkit.tracking.base import Tracker, TrackerConfig, TrackScorer, make_tracks
 from navkit.tracking.murty import k_best_assignments
-from navkit.tracking.tracks import Tracks
 
 UNBORN = -2  # history entry of a scan before the tree existed
 MISS = -1  # history entry of a scan in which the track was not detected

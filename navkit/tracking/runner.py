@@ -20,12 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from navkit.planners.observation import LaserScan
+from navkit.contract import LaserScan, Tracks
 from navkit.scenario import Scenario
 from navkit.sensors.detector import Detections, make_detector
 from navkit.tracking.base import Tracker, make_tracker
 from navkit.tracking.metrics import TrackingMetrics
-from navkit.tracking.tracks import Tracks
 
 #: Called after every step with (snapshot, detections in the world frame, tracks in the
 #: world frame per tracker name); used to record animations.

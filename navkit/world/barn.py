@@ -58,10 +58,9 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from navkit.robot import JACKAL
+from navkit.contract import JACKAL, JACKAL_LIDAR
+from navkit.grid_search import trace_back
 from navkit.scenario import Scenario, parse_scenario
-from navkit.sensors.lidar import JACKAL_LIDAR
-from navkit.world.grid import trace_back
 
 #: Bump when anything below changes the worlds it generates (the tests pin fingerprints).
 GENERATOR_VERSION = 1
@@ -340,10 +339,9 @@ def _connected(field: np.ndarray) -> bool:
 def planner_check(scenario: Scenario) -> bool:
     """The evaluation's own test: A* on the simulator's 0.1 m occupancy grid of the scenario,
     inflated by the robot radius + ``PLANNER_MARGIN``, finds a path from start to goal."""
-    from navkit.world.grid import OccupancyGrid
     from navkit.world.static_map import StaticMap
 
-    grid = OccupancyGrid.from_map(StaticMap.from_geometry(scenario.world), 0.1)
+    grid = StaticMap.from_geometry(scenario.world).occupancy_grid(0.1)
     return grid.plan(START[:2], GOAL, ROBOT_RADIUS + PLANNER_MARGIN) is not None
 
 

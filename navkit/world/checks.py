@@ -5,7 +5,8 @@ gives for schema errors:
 
 - ``robot.start`` or ``goals.<i>`` inside the geometry or closer to it than the robot radius;
 - ``goals.<i>`` unreachable from the start for a disc of the robot radius (the 0.1 m
-  occupancy grid of :mod:`navkit.world.grid`, 4-connected as its A* without corner cutting);
+  occupancy grid of :mod:`navkit.world.static_world`, 4-connected as its A* without corner
+  cutting);
 - ``crowd.groups.<g>.routes.<r>.<k>`` a waypoint inside the geometry, or the straight leg from
   waypoint k to the next (closing the loop) through a wall or obstacle;
 - ``crowd.groups.<g>.spawn.rect`` a spawn area outside the world bounds or without a free
@@ -20,6 +21,7 @@ import numpy as np
 
 from navkit.geometry import segment_blocked
 from navkit.scenario import Scenario, ScenarioError
+from navkit.world.static_world import static_world
 
 
 def semantic_problems(scenario: Scenario) -> list[str]:
@@ -36,8 +38,6 @@ def check_scenario(scenario: Scenario, source: str) -> None:
 
 @functools.lru_cache(maxsize=64)
 def _problems(text: str) -> tuple[str, ...]:
-    from navkit.sim.engine import static_world
-
     sc = Scenario.model_validate_json(text)
     smap, grid, _ = static_world(sc)
     out: list[str] = []
@@ -109,7 +109,7 @@ def _components(free: np.ndarray) -> np.ndarray:
 
 def _label_at(grid, labels: np.ndarray, p: np.ndarray) -> int:
     """The component of the cell holding ``p``, or of the nearest free cell (as the A* of
-    :meth:`navkit.world.grid.OccupancyGrid.plan` moves an end point off the inflation)."""
+    :meth:`navkit.contract.OccupancyGrid.plan` moves an end point off the inflation)."""
     i, j = grid.cell_of(float(p[0]), float(p[1]))
     if labels[i, j]:
         return int(labels[i, j])

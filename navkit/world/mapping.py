@@ -33,8 +33,8 @@ import math
 import numpy as np
 from numba import njit
 
+from navkit.contract import OccupancyGrid
 from navkit.scenario import Scenario
-from navkit.world.grid import OccupancyGrid
 
 
 class ScanMapper:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from navkit.contract import OccupancyGrid
 from navkit.geometry import box_segments, polygon_segments
 from navkit.scenario import WorldGeometry
 
@@ -67,6 +69,19 @@ class StaticMap:
     def is_free(self, points: np.ndarray, margin: float) -> np.ndarray:
         """True where a disc of radius ``margin`` [m] at each point touches nothing."""
         return self.clearance(points) > margin
+
+    def occupancy_grid(self, resolution: float = 0.1) -> OccupancyGrid:
+        """The map's clearance field on square cells of ``resolution`` [m] covering the
+        bounds (what the global path is planned on)."""
+        x0, y0, x1, y1 = self.bounds
+        nx = int(math.ceil((x1 - x0) / resolution))
+        ny = int(math.ceil((y1 - y0) / resolution))
+        xs = x0 + (np.arange(nx) + 0.5) * resolution
+        ys = y0 + (np.arange(ny) + 0.5) * resolution
+        gx, gy = np.meshgrid(xs, ys)
+        pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        clear = self.clearance(pts).reshape(ny, nx)
+        return OccupancyGrid(clear, (x0, y0), resolution)
 
 
 @njit(cache=True)

@@ -8,9 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from navkit.robot import JACKAL
+from navkit.contract import JACKAL, OccupancyGrid
 from navkit.world import barn
-from navkit.world.grid import OccupancyGrid
 from navkit.world.static_map import StaticMap
 
 # Fingerprints of the generator's output. A change here means the worlds changed: bump
@@ -26,7 +25,7 @@ def fingerprint(field: np.ndarray) -> str:
 
 def engine_grid(world: barn.BarnWorld) -> OccupancyGrid:
     """The simulator's own 0.1 m occupancy grid of the world's scenario."""
-    return OccupancyGrid.from_map(StaticMap.from_geometry(world.scenario.world), 0.1)
+    return StaticMap.from_geometry(world.scenario.world).occupancy_grid(0.1)
 
 
 @pytest.mark.parametrize("index", sorted(FINGERPRINTS))

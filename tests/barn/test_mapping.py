@@ -8,9 +8,9 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from navkit.contract import OccupancyGrid
 from navkit.sim.autopilot import heading_controller
 from navkit.sim.engine import Simulation
-from navkit.world.grid import OccupancyGrid
 from navkit.world.mapping import ScanMapper, beam_angles, squared_distance_cells
 from navkit.world.pure_pursuit import PurePursuit
 from navkit.world.static_map import StaticMap
@@ -87,7 +87,7 @@ def test_scan_reveals_an_obstacle_missing_from_the_map(make_room):
     believed, truth = make_room(), make_room([BOX])
     start, goal = np.array([1.0, 3.0]), np.array([9.0, 3.0])
     # with the map, the path runs straight through where the box really is
-    known = OccupancyGrid.from_map(StaticMap.from_geometry(believed.world), 0.1)
+    known = StaticMap.from_geometry(believed.world).occupancy_grid(0.1)
     known_path = known.plan(tuple(start), tuple(goal), INFLATION)
     true_map = StaticMap.from_geometry(truth.world)
     assert true_map.clearance(densify(known_path)).min() < 0

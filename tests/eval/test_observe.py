@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from navkit.robot import TURTLEBOT2
+from navkit.contract import TURTLEBOT2, OccupancyGrid, Tracks
 from navkit.sim.observe import (
     SCAN_HISTORY,
     ScanHistory,
@@ -15,8 +15,6 @@ from navkit.sim.observe import (
     points_in_robot_frame,
     tracks_in_robot_frame,
 )
-from navkit.tracking.tracks import Tracks
-from navkit.world.grid import OccupancyGrid
 
 
 def _tracks():

@@ -8,8 +8,8 @@ import pytest
 from navkit.eval.aggregate import aggregate
 from navkit.eval.compare import compare_legs
 from navkit.eval.paper import TABLES, paper_configurations, paper_rows
-from navkit.eval.reproduce import comparison_table
 from navkit.report.histograms import command_histograms, turn_edges, velocity_edges
+from navkit.report.reproduce import comparison_table
 from navkit.report.tables import column_labels, csv_table, latex_table, markdown_table
 
 

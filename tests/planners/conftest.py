@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from navkit.robot import TURTLEBOT2, Unicycle
+from navkit.contract import TURTLEBOT2, Unicycle
 from navkit.testing import synthetic_observation
 
 

@@ -8,6 +8,7 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from navkit.contract import TURTLEBOT2, LaserScan, Tracks
 from navkit.planners.common import (
     holonomic_to_unicycle,
     in_velocity_obstacle,
@@ -17,9 +18,6 @@ from navkit.planners.common import (
     preferred_velocity,
     time_to_collision,
 )
-from navkit.planners.observation import LaserScan
-from navkit.robot import TURTLEBOT2
-from navkit.tracking.tracks import Tracks
 
 coord = st.floats(-5.0, 5.0, allow_nan=False)
 speed = st.floats(-3.0, 3.0, allow_nan=False)

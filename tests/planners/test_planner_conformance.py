@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 
+from navkit.contract import TURTLEBOT2
 from navkit.planners import (
     Command,
     DWAPlanner,
@@ -22,7 +23,6 @@ from navkit.planners import (
     TEBPlanner,
     VOPlanner,
 )
-from navkit.robot import TURTLEBOT2
 from navkit.testing import check_planner, synthetic_observation
 
 BUILT_INS = [

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from navkit.contract import TURTLEBOT2
 from navkit.planners import DWAPlanner
 from navkit.planners.dwa import (
     INSCRIBED,
@@ -18,7 +19,6 @@ from navkit.planners.dwa import (
     score_samples,
     wavefront,
 )
-from navkit.robot import TURTLEBOT2
 from navkit.testing import synthetic_observation
 
 RES = 0.05

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
+from navkit.contract import TURTLEBOT2, Unicycle
 from navkit.planners import MPCPlanner
 from navkit.planners.mpc import _ipopt_backend, _Scene, rollout, slot_ladder
-from navkit.robot import TURTLEBOT2, Unicycle
 from navkit.testing import synthetic_observation
 
 SOLVERS = ["ipopt", "osqp"]

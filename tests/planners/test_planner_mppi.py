@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from navkit.contract import TURTLEBOT2
 from navkit.planners import MPPIPlanner
 from navkit.planners.mppi import (
     CRITICS,
@@ -16,7 +17,6 @@ from navkit.planners.mppi import (
     shift_sequence,
     softmax_weights,
 )
-from navkit.robot import TURTLEBOT2
 from navkit.testing import synthetic_observation
 
 H = 0.1

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from navkit.contract import TURTLEBOT2
 from navkit.orca import orca_line, solve_orca
 from navkit.planners import ORCAPlanner
 from navkit.planners.common import time_to_collision
 from navkit.planners.orca import forward_speed_interval
-from navkit.robot import TURTLEBOT2
 from navkit.testing import synthetic_observation
 
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from navkit.contract import TURTLEBOT2, Unicycle
 from navkit.planners import RPPPlanner
 from navkit.planners.rpp import arc_collision, carrot, regulated_speed
-from navkit.robot import TURTLEBOT2, Unicycle
 from navkit.testing import synthetic_observation
 
 NONE = np.zeros((0, 2))

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from navkit.contract import TURTLEBOT2
 from navkit.planners import TEBPlanner
 from navkit.planners.teb import _teb_nlp, band_in_frame, initial_band
-from navkit.robot import TURTLEBOT2
 from navkit.testing import synthetic_observation
 
 PARAMS = TEBPlanner.Params(precompile=False)

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from navkit.contract import JACKAL, TURTLEBOT2
 from navkit.planners import PurePursuitPlanner, RVOPlanner, SocialForcePlanner, VOPlanner
 from navkit.planners.common import time_to_collision
 from navkit.planners.sfm import obstacle_force, pedestrian_force
 from navkit.planners.vo import select_velocity, velocity_samples
-from navkit.robot import JACKAL, TURTLEBOT2
 from navkit.testing import synthetic_observation
 
 

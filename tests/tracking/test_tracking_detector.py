@@ -9,8 +9,8 @@ import pytest
 from pydantic import ValidationError
 from scipy import stats
 
+from navkit.contract import LaserScan
 from navkit.geometry import cast_scan
-from navkit.planners.observation import LaserScan
 from navkit.sensors.detector import (
     CameraDetector,
     CameraDetectorConfig,
