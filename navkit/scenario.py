@@ -20,11 +20,20 @@ mean something: ``sim.dt`` in [1 ms, 0.5 s], ``goal_tolerance`` at most 2 m, at 
 from __future__ import annotations
 
 import difflib
+import types
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin
 
+import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_serializer,
+    model_validator,
+)
 
 SCHEMA_VERSION = 1
 
@@ -40,6 +49,11 @@ MAX_PEDS = 1000
 MAX_EXTENT_M = 1000.0
 #: seeds are stored as SQLite integers (signed 64 bit)
 MAX_SEED = 2**63 - 1
+#: the highest arrival rate of a one-way flow [pedestrians/s]
+MAX_FLOW_RATE = 100.0
+#: without a source, a flow's pedestrians enter up to this far from their route's first
+#: waypoint along x and y [m]
+FLOW_SOURCE_SPREAD = 0.5
 
 Point = tuple[float, float]
 
@@ -146,20 +160,68 @@ class Region(Strict):
     rect: tuple[float, float, float, float]
 
 
+class Flow(Strict):
+    """Arrivals of a one-way group (``walk: one_way``): pedestrians enter at a source, walk
+    their route once and leave at its sink.
+
+    After the birth and death waypoints of PEDSIM (pedsim_ros: an agent that reaches its death
+    waypoint, within that waypoint's radius, re-enters at its birth waypoint, which ``keep``
+    does) and the agent sources of crowd simulators (JuPedSim's sources, one batch every
+    ``frequency`` seconds, and Vadere's Poisson sources), which ``regular`` and ``poisson``
+    do. The group's share of the crowd size is its pool: at most that many of its
+    pedestrians are in the world at once, and an arrival that finds the pool full, or no
+    free place at the source, waits.
+    """
+
+    arrivals: Literal["poisson", "regular", "keep"] = Field(
+        "poisson", description="poisson: arrivals at random times, ``rate`` per second on "
+        "average; regular: one every 1/rate seconds; keep: the group's whole share of the "
+        "crowd size walks at all times, a new pedestrian entering as one leaves")
+    rate: float | None = Field(None, gt=0, le=MAX_FLOW_RATE,
+                               description="arrivals per second, each a social group of "
+                               "group_size pedestrians [1/s] (poisson and regular only)")
+    source: Region | None = Field(None, description="where pedestrians enter (default: up to "
+                                  "0.5 m from their route's first waypoint along x and y); "
+                                  "they walk on to the route's second waypoint")
+    sink: Region | None = Field(None, description="where they leave once on their last leg "
+                                "(default: on coming within 0.6 m of the route's last "
+                                "waypoint, as at any waypoint)")
+    prefill: bool = Field(True, description="start with the routes already populated, near "
+                          "the steady state; false: the world starts without the group and "
+                          "fills from the sources")
+
+    @model_validator(mode="after")
+    def _rate(self) -> Flow:
+        if self.arrivals == "keep" and self.rate is not None:
+            raise ValueError("rate: arrivals 'keep' replaces each pedestrian that leaves and "
+                             "takes no rate")
+        if self.arrivals != "keep" and self.rate is None:
+            raise ValueError(f"rate: arrivals '{self.arrivals}' needs a rate "
+                             "[pedestrians/s]")
+        return self
+
+
 class PedestrianGroup(Strict):
     """A share of the crowd walking the same routes with the same speed and behaviour mix.
 
-    Each pedestrian walks one of ``routes`` (waypoint loops), chosen at random; it starts at a
-    random point of its route, or inside ``spawn`` when given.
+    Each pedestrian walks one of ``routes``, chosen at random, as ``walk`` says: round the
+    loop (the default), back and forth between its ends, or once from its first to its last
+    waypoint with the arrivals of ``flow``. A looping pedestrian starts at a random point of
+    its route, or inside ``spawn`` when given.
     """
 
     name: str = "crowd"
     weight: float = Field(1.0, gt=0, description="share of the crowd size given to this group")
-    routes: list[list[Point]] = Field(min_length=1, description="waypoint loops [m]")
+    routes: list[list[Point]] = Field(min_length=1, description="waypoint routes [m]")
     spawn: Region | None = None
     group_size: tuple[int, int] = Field((1, 1), description="social group size range (min, max)")
     speed: SpeedDistribution = SpeedDistribution()
     behaviours: BehaviourMix = BehaviourMix()
+    walk: Literal["loop", "back_and_forth", "one_way"] = Field(
+        "loop", description="loop: from the last waypoint back to the first and on; "
+        "back_and_forth: first to last and back again, turning at the ends; one_way: first "
+        "to last once, then the pedestrian leaves (needs a flow)")
+    flow: Flow | None = Field(None, description="the arrivals of a one_way group")
 
     @model_validator(mode="after")
     def _routes(self) -> PedestrianGroup:
@@ -170,7 +232,50 @@ class PedestrianGroup(Strict):
         if lo < 1 or hi < lo or hi > MAX_PEDS:
             raise ValueError(f"group_size must be (min, max) with 1 <= min <= max <= "
                              f"{MAX_PEDS}")
+        if self.walk == "one_way" and self.flow is None:
+            raise ValueError("flow: walk 'one_way' needs a flow (arrivals and rate)")
+        if self.walk != "one_way" and self.flow is not None:
+            raise ValueError(f"flow: only a one_way group takes a flow (walk is "
+                             f"'{self.walk}')")
+        if self.flow is not None and self.spawn is not None:
+            raise ValueError("spawn: a one_way group enters at flow.source, not in a spawn "
+                             "area")
         return self
+
+    def steady_arrivals(self) -> float:
+        """A one-way group's mean number of arrivals (social groups) on its routes in the
+        steady state (Little's law): ``flow.rate`` [1/s] x the time to walk a route of the
+        routes' mean length at the mean desired speed [s]; 0 for ``keep``."""
+        if self.flow is None or self.flow.rate is None:
+            return 0.0
+        lengths = [float(np.hypot(*np.diff(np.asarray(r, dtype=float), axis=0).T).sum())
+                   for r in self.routes]
+        return self.flow.rate * float(np.mean(lengths)) / self.speed.mean
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: Any) -> dict[str, Any]:
+        # a group that uses neither key dumps as before they existed, so that the canonical
+        # JSON of every existing world, and with it every stored run id, stays the same
+        data = handler(self)
+        if self.walk == "loop":
+            data.pop("walk", None)
+        if self.flow is None:
+            data.pop("flow", None)
+        return data
+
+
+def split_counts(total: int, weights: list[float]) -> list[int]:
+    """Split ``total`` by ``weights`` with the largest-remainder rule (sums exactly): the
+    crowd size shared out by the groups' weights."""
+    if not weights:
+        return []
+    w = np.asarray(weights, dtype=float)
+    exact = total * w / w.sum()
+    counts = np.floor(exact).astype(int)
+    rest = total - counts.sum()
+    order = np.argsort(-(exact - counts), kind="stable")
+    counts[order[:rest]] += 1
+    return counts.tolist()
 
 
 class CrowdConfig(Strict):
@@ -280,7 +385,7 @@ def _unwrap(tp: Any) -> Any:
     """Strip Optional/Union and list wrappers down to a model class when there is one."""
     while True:
         origin = get_origin(tp)
-        if origin is Union or str(origin) == "types.UnionType":
+        if origin is Union or origin is types.UnionType:
             args = [a for a in get_args(tp) if a is not type(None)]
             if len(args) == 1:
                 tp = args[0]

@@ -53,9 +53,11 @@ def draw_scenario(ax: Axes, scenario: Scenario, static_map: StaticMap) -> None:
     for gi, group in enumerate(scenario.crowd.groups):
         c = colors[gi % len(colors)]
         for ri, route in enumerate(group.routes):
-            r = np.asarray(route + route[:1])
+            r = np.asarray(route + route[:1] if group.walk == "loop" else route)
             ax.plot(r[:, 0], r[:, 1], "--", color=c, lw=0.8, alpha=0.8,
                     label=f"routes: {group.name}" if ri == 0 else None)
+        if group.flow is not None:
+            _draw_flow(ax, group, c)
     goals = np.asarray(scenario.goals)
     ax.plot(goals[:, 0], goals[:, 1], "-", color="tab:blue", lw=0.6, alpha=0.5)
     ax.scatter(goals[:, 0], goals[:, 1], s=40, color="tab:blue", zorder=3, label="goals")
@@ -64,6 +66,31 @@ def draw_scenario(ax: Axes, scenario: Scenario, static_map: StaticMap) -> None:
     ax.scatter([sx], [sy], marker="*", s=120, color="tab:red", zorder=4, label="robot start")
     # outside the map, so that it covers no route
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=7)
+
+
+def _draw_flow(ax: Axes, group, color: str) -> None:
+    """A one-way group's direction (an arrow on each route's first leg), its source (a
+    shaded area, or a triangle at each first waypoint) and its sink (a hatched area, or a
+    cross at each last waypoint)."""
+    from matplotlib.patches import Rectangle
+
+    flow = group.flow
+    for route in group.routes:
+        (ax0, ay0), (bx, by) = route[0], route[1]
+        ax.annotate("", xy=(ax0 + 0.6 * (bx - ax0), ay0 + 0.6 * (by - ay0)),
+                    xytext=(ax0 + 0.4 * (bx - ax0), ay0 + 0.4 * (by - ay0)),
+                    arrowprops={"arrowstyle": "->", "color": color, "lw": 1.2})
+    for area, kind in ((flow.source, "source"), (flow.sink, "sink")):
+        if area is not None:
+            x0, y0, x1, y1 = area.rect
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=kind == "source",
+                                   alpha=0.25 if kind == "source" else 0.8, color=color,
+                                   hatch=None if kind == "source" else "xx", lw=0.8,
+                                   label=f"{kind}: {group.name}"))
+        else:
+            pts = np.asarray([r[0] if kind == "source" else r[-1] for r in group.routes])
+            ax.scatter(pts[:, 0], pts[:, 1], marker="^" if kind == "source" else "x",
+                       s=50, color=color, zorder=3, label=f"{kind}: {group.name}")
 
 
 #: label offsets [points] tried around a goal, in order of preference
@@ -146,8 +173,10 @@ def save_animation(static_map: StaticMap, frames: Sequence[Snapshot], robot_radi
     ax.add_patch(robot)
     (heading,) = ax.plot([], [], "w-", lw=1.5, zorder=5)
     first = frames[0]
+    # one disc per pedestrian of the fullest frame: with flows the count changes, and the
+    # discs and arrows a frame does not use are hidden
     peds = [Circle((0, 0), first.ped_radius, color="tab:orange", alpha=0.8) for _ in
-            range(len(first.ped_positions))]
+            range(max(len(f.ped_positions) for f in frames))]
     for p in peds:
         ax.add_patch(p)
     arrows = ax.quiver(np.zeros(len(peds)), np.zeros(len(peds)), np.zeros(len(peds)),
@@ -164,11 +193,18 @@ def save_animation(static_map: StaticMap, frames: Sequence[Snapshot], robot_radi
         ok = np.isfinite(s.scan)
         scan_pts.set_offsets(np.c_[x + s.scan[ok] * np.cos(angles[ok]),
                                    y + s.scan[ok] * np.sin(angles[ok])])
-        for p, xy in zip(peds, s.ped_positions, strict=True):
-            p.center = tuple(xy)
+        n = len(s.ped_positions)
+        for k, p in enumerate(peds):
+            p.set_visible(k < n)
+            if k < n:
+                p.center = tuple(s.ped_positions[k])
         if len(peds):
-            arrows.set_offsets(s.ped_positions)
-            arrows.set_UVC(s.ped_velocities[:, 0], s.ped_velocities[:, 1])
+            xy = np.full((len(peds), 2), np.nan)  # an unused arrow is not drawn
+            uv = np.zeros((len(peds), 2))
+            xy[:n] = s.ped_positions
+            uv[:n] = s.ped_velocities
+            arrows.set_offsets(xy)
+            arrows.set_UVC(uv[:, 0], uv[:, 1])
         label.set_text(f"{title}  t = {s.time:5.1f} s" + ("  CONTACT" if s.in_contact else ""))
         return [robot, heading, scan_pts, arrows, label, *peds]
 

@@ -83,7 +83,8 @@ class Simulation:
         layout = spawn_crowd(sc.crowd, self.n_peds, self.static_map, pose[:2],
                              self.rng("crowd-spawn"))
         self.crowd = Crowd(layout, self.static_index, sc.crowd.radius, sc.crowd.robot_force,
-                           self.robot_spec.radius, sc.crowd.model)
+                           self.robot_spec.radius, sc.crowd.model,
+                           flow_rng=self.rng("crowd-flow") if layout.flows else None)
         self.robot = Unicycle(self.robot_spec, tuple(pose))
         self.contacts = RobotContacts(self.static_map.segments, self.static_map.circles,
                                       self.robot_spec.radius, sc.crowd.radius)
@@ -113,8 +114,7 @@ class Simulation:
         prev = self.contacts.robot.position
         target = robot.pose[:2].copy()
         self.contacts.events.clear()
-        x, y = self.contacts.step(target, self.crowd.positions, self.crowd.velocities,
-                                  self.crowd.ids, self.time + dt, dt)
+        x, y = self.contacts.step(target, *self.crowd.present(), self.time + dt, dt)
         robot.pose[0] = x
         robot.pose[1] = y
         if self.contacts.touching:
@@ -127,8 +127,9 @@ class Simulation:
     def _snapshot(self, events: tuple[CollisionEvent, ...]) -> Snapshot:
         assert self.robot is not None and self.crowd is not None
         crowd = self.crowd
-        ped_circles = np.empty((len(crowd), 3))
-        ped_circles[:, :2] = crowd.positions
+        ped_pos, ped_vel, ped_ids = crowd.present()  # those a flow holds back are not there
+        ped_circles = np.empty((len(ped_pos), 3))
+        ped_circles[:, :2] = ped_pos
         ped_circles[:, 2] = crowd.radius
         circles = np.concatenate([self.static_map.circles, ped_circles])
         pose = self.robot.pose.copy()
@@ -138,8 +139,8 @@ class Simulation:
         return Snapshot(
             time=self.time, step=self.step_count, robot_pose=pose,
             robot_twist=self.robot.twist.copy(), odom_pose=odom,
-            ped_positions=crowd.positions.copy(), ped_velocities=crowd.velocities.copy(),
-            ped_ids=crowd.ids, ped_radius=crowd.radius, scan=scan,
+            ped_positions=ped_pos.copy(), ped_velocities=ped_vel.copy(),
+            ped_ids=ped_ids, ped_radius=crowd.radius, scan=scan,
             scan_angle_min=self.lidar.angle_min, scan_angle_increment=self.lidar.angle_increment,
             collisions=events, in_contact=bool(self.contacts.touching))
 

@@ -8,9 +8,14 @@ gives for schema errors:
   occupancy grid of :mod:`navkit.world.static_world`, 4-connected as its A* without corner
   cutting);
 - ``crowd.groups.<g>.routes.<r>.<k>`` a waypoint inside the geometry, or the straight leg from
-  waypoint k to the next (closing the loop) through a wall or obstacle;
-- ``crowd.groups.<g>.spawn.rect`` a spawn area outside the world bounds or without a free
-  place for a pedestrian.
+  waypoint k to the next (closing the loop, unless the group walks back and forth or one way)
+  through a wall or obstacle; for a one-way group without a source, no free place to enter
+  around the first waypoint (``.0``);
+- ``crowd.groups.<g>.spawn.rect``, ``...flow.source.rect`` and ``...flow.sink.rect`` an area
+  outside the world bounds or without a free place for a pedestrian; a source from which
+  no free place sees a route's second waypoint;
+- ``crowd.groups.<g>.flow.rate`` arrivals that need more pedestrians on the routes (rate x
+  walking time x mean social group size) than the group's share of ``crowd.size``.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import functools
 import numpy as np
 
 from navkit.geometry import segment_blocked
-from navkit.scenario import Scenario, ScenarioError
+from navkit.scenario import FLOW_SOURCE_SPREAD, Scenario, ScenarioError, split_counts
 from navkit.world.static_world import static_world
 
 
@@ -58,12 +63,13 @@ def _problems(text: str) -> tuple[str, ...]:
             if c >= radius and _label_at(grid, labels, p) != home:
                 out.append(f"{key}: {_fmt(p)} cannot be reached from the start for the robot "
                            f"radius {radius:g} m")
-    ped_r = sc.crowd.radius
     for g, group in enumerate(sc.crowd.groups):
         for r, route in enumerate(group.routes):
             wps = np.array(route, dtype=float)
             wclear = smap.clearance(wps)
-            legs = len(route) if len(route) > 2 else 1  # a 2-point route walks one leg twice
+            legs = len(route) - 1  # back and forth, or one way: no leg closes the loop
+            if group.walk == "loop":
+                legs = len(route) if len(route) > 2 else 1  # 2 points: one leg, twice
             for k in range(len(route)):
                 key = f"crowd.groups.{g}.routes.{r}.{k}"
                 if wclear[k] <= 0.0:
@@ -75,19 +81,67 @@ def _problems(text: str) -> tuple[str, ...]:
                         out.append(f"{key}: the leg {_fmt(a)} -> {_fmt(b)} passes through a "
                                    "wall or obstacle")
         if group.spawn is not None:
-            key = f"crowd.groups.{g}.spawn.rect"
-            x0, y0, x1, y1 = group.spawn.rect
-            bx0, by0, bx1, by1 = sc.world.bounds
-            if x1 < x0 or y1 < y0:
-                out.append(f"{key}: expected (xmin, ymin, xmax, ymax) with xmax >= xmin, "
-                           "ymax >= ymin")
-            elif x0 < bx0 or y0 < by0 or x1 > bx1 or y1 > by1:
-                out.append(f"{key}: the area reaches outside the world bounds "
-                           f"{list(sc.world.bounds)}")
-            elif not np.any(smap.clearance(_sample_rect(x0, y0, x1, y1)) > ped_r + 0.05):
-                out.append(f"{key}: the area has no free place for a pedestrian "
-                           f"(radius {ped_r:g} m)")
+            out += _area_problems(f"crowd.groups.{g}.spawn.rect", group.spawn.rect, sc, smap)
+        if group.flow is not None:
+            out += _flow_problems(sc, g, smap)
     return tuple(out)
+
+
+def _area_problems(key: str, rect: tuple[float, float, float, float], sc: Scenario,
+                   smap) -> list[str]:
+    """An area outside the bounds or without a free place for a pedestrian."""
+    x0, y0, x1, y1 = rect
+    bx0, by0, bx1, by1 = sc.world.bounds
+    ped_r = sc.crowd.radius
+    if x1 < x0 or y1 < y0:
+        return [f"{key}: expected (xmin, ymin, xmax, ymax) with xmax >= xmin, ymax >= ymin"]
+    if x0 < bx0 or y0 < by0 or x1 > bx1 or y1 > by1:
+        return [f"{key}: the area reaches outside the world bounds {list(sc.world.bounds)}"]
+    if not np.any(smap.clearance(_sample_rect(x0, y0, x1, y1)) > ped_r + 0.05):
+        return [f"{key}: the area has no free place for a pedestrian (radius {ped_r:g} m)"]
+    return []
+
+
+def _flow_problems(sc: Scenario, g: int, smap) -> list[str]:
+    """A one-way group's source, sink and rate (see the module docstring)."""
+    group = sc.crowd.groups[g]
+    flow = group.flow
+    assert flow is not None
+    key = f"crowd.groups.{g}.flow"
+    need = sc.crowd.radius + 0.05  # the clearance an entering pedestrian needs [m]
+    out: list[str] = []
+    source_ok = True
+    if flow.source is not None:
+        out += _area_problems(f"{key}.source.rect", flow.source.rect, sc, smap)
+        source_ok = not out
+    if flow.sink is not None:
+        out += _area_problems(f"{key}.sink.rect", flow.sink.rect, sc, smap)
+    for r, route in enumerate(group.routes):
+        sx, sy = route[1]
+        if flow.source is not None:
+            pts, where = _sample_rect(*flow.source.rect), f"{key}.source.rect"
+        else:
+            fx, fy = route[0]
+            if segment_blocked(fx, fy, sx, sy, smap.segments, smap.circles):
+                continue  # the blocked first leg is the problem, reported above
+            d = FLOW_SOURCE_SPREAD
+            pts = _sample_rect(fx - d, fy - d, fx + d, fy + d, 11)
+            where = f"crowd.groups.{g}.routes.{r}.0"
+        free = pts[smap.clearance(pts) > need]
+        if source_ok and all(segment_blocked(p[0], p[1], sx, sy, smap.segments, smap.circles)
+                             for p in free):
+            out.append(f"{where}: no free place to enter from which route {r}'s second "
+                       f"waypoint ({sx:g}, {sy:g}) is in straight sight")
+    if flow.rate is not None:
+        lo, hi = group.group_size
+        walking = group.steady_arrivals() * 0.5 * (lo + hi)
+        pool = split_counts(sc.crowd.size, [x.weight for x in sc.crowd.groups])[g]
+        if walking > pool:
+            out.append(f"{key}.rate: {flow.rate:g} arrivals/s keep about {walking:.1f} "
+                       f"pedestrians walking their routes at {group.speed.mean:g} m/s, more "
+                       f"than the group's {pool} of crowd.size {sc.crowd.size}; raise the "
+                       "group's weight or crowd.size, or lower the rate")
+    return out
 
 
 def _fmt(p: np.ndarray) -> str:
