@@ -99,7 +99,7 @@ def _planner_specs(planners: list[str], params: list[str]) -> tuple[list[str], l
     """Planner names as the registry spells them (``DWA`` -> ``dwa``); a ``module:Class`` or
     ``file.py:Class`` whose class registered a name becomes that name, so that its rows are
     labelled with it. ``-P SPEC/key=value`` follows the renaming."""
-    from navkit.eval.protocol import load_builtin_planners
+    from navkit.eval.task import load_builtin_planners
     from navkit.planners.base import get_planner
 
     load_builtin_planners()
@@ -700,12 +700,47 @@ def plot_trajectories(run: str = typer.Argument(..., help="run id or label"),
     _note(f"wrote {out} ({n} legs)")
 
 
+class _RenderProgress:
+    """``navkit render``'s progress on stderr, stage after stage (the trial's legs replayed,
+    then the frames drawn): a bar per stage on a terminal, otherwise a :class:`ProgressLine`
+    every ``$NAVKIT_PROGRESS_S`` seconds (done/total, rate, time left), as ``eval`` does."""
+
+    def __init__(self) -> None:
+        self.stage: str | None = None
+        self.done = 0
+        self.bar: Any = None
+        self.line: ProgressLine | None = None
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if stage != self.stage:
+            self.close()
+            self.stage, self.done = stage, 0
+            if sys.stderr.isatty():
+                self.bar = typer.progressbar(length=total, label=stage, file=sys.stderr,
+                                             show_eta=True, show_pos=True)
+                self.bar.__enter__()
+            else:
+                self.line = ProgressLine(total, stage, _progress_interval())
+        step, self.done = done - self.done, done
+        if self.bar is not None:
+            self.bar.update(step)
+        elif self.line is not None:
+            self.line.update(step)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+        self.bar = self.line = None
+
+
 def render_cmd(run: str = typer.Argument(..., help="run id or label"),
                trial: int = typer.Option(0, "--trial", min=0),
                leg: int = typer.Option(0, "--leg", min=0),
                out: Path = typer.Option(..., "--out", help="animation file (.gif or .mp4)"),
                every: int = typer.Option(2, "--every", min=1, help="draw every n-th step"),
-               store: Path | None = typer.Option(None, "--store", help=STORE_HELP)) -> None:
+               store: Path | None = typer.Option(None, "--store", help=STORE_HELP),
+               progress: bool = typer.Option(True, "--progress/--no-progress",
+                                             help="progress bar")) -> None:
     """Animate one stored leg (re-simulated from the stored configuration)."""
     from navkit.report.render import render_stored_leg
 
@@ -717,7 +752,12 @@ def render_cmd(run: str = typer.Argument(..., help="run id or label"),
         asked = next((r.trials for r in _guard(st.runs) if r.run_id == run_id), 0)
         if trial >= asked:
             fail([f"--trial {trial}: run {run_id} has trials 0..{asked - 1}"])
-        info = _guard(lambda: render_stored_leg(st, run_id, trial, leg, out, every))
+        shown = _RenderProgress() if progress else None
+        try:
+            info = _guard(lambda: render_stored_leg(st, run_id, trial, leg, out, every, shown))
+        finally:
+            if shown is not None:
+                shown.close()
     msg = f"wrote {out} ({info['frames']} frames; leg outcome: {info['outcome']})"
     if info["stored_outcome"] and info["stored_outcome"] != info["outcome"]:
         msg += f"; warning: the stored outcome was {info['stored_outcome']}"

@@ -12,11 +12,17 @@ from __future__ import annotations
 
 import math
 import shutil
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+#: progress of a render, called as ``(stage, done, total)``: stage ``"legs"`` while the trial
+#: is replayed up to the rendered leg (legs simulated of the leg's number + 1), then
+#: ``"frames"`` while the animation is drawn (frames drawn of the frames of the leg)
+Progress = Callable[[str, int, int], None]
 
 
 @dataclass
@@ -58,8 +64,10 @@ def _robot_to_world(pts: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 
 def record_leg(config: Any, scenario_json: str, trial: int, leg: int,
-               every: int = 1) -> tuple[list[Frame], str]:
-    """Simulate trial ``trial`` up to leg ``leg``; the frames of that leg and its outcome."""
+               every: int = 1, progress: Progress | None = None) -> tuple[list[Frame], str]:
+    """Simulate trial ``trial`` up to leg ``leg``; the frames of that leg and its outcome.
+
+    ``progress`` is told of each leg simulated (stage ``"legs"``, of ``leg + 1``)."""
     from navkit.eval.protocol import StepView, TrialTask, run_trial
 
     frames: list[Frame] = []
@@ -109,7 +117,8 @@ def record_leg(config: Any, scenario_json: str, trial: int, leg: int,
             float(getattr(cmd, "v", 0.0) or 0.0), float(getattr(cmd, "w", 0.0) or 0.0),
             bool(s.in_contact), "  ".join(info_parts)))
 
-    res = run_trial(TrialTask(config, scenario_json, trial), observer=observe,
+    on_leg = None if progress is None else (lambda lg: progress("legs", lg.leg + 1, leg + 1))
+    res = run_trial(TrialTask(config, scenario_json, trial), on_leg=on_leg, observer=observe,
                     stop_after_leg=leg)
     outcome = next((lg.outcome for lg in res.legs if lg.leg == leg), "aborted")
     return frames, outcome
@@ -133,8 +142,10 @@ def _cropped_axes(plt: Any, view: tuple[float, float, float, float],
 
 
 def save_leg_animation(static_map: Any, frames: list[Frame], robot_radius: float,
-                       ped_radius: float, out: Path, fps: int = 10, title: str = "") -> None:
-    """Write the frames as a GIF (Pillow) or MP4 (needs ffmpeg on PATH)."""
+                       ped_radius: float, out: Path, fps: int = 10, title: str = "",
+                       progress: Progress | None = None) -> None:
+    """Write the frames as a GIF (Pillow) or MP4 (needs ffmpeg on PATH); radii [m], ``fps``
+    [frames/s]. ``progress`` is told of each frame drawn (stage ``"frames"``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -214,13 +225,15 @@ def save_leg_animation(static_map: Any, frames: list[Frame], robot_radius: float
 
     anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
     writer = FFMpegWriter(fps=fps) if out.suffix.lower() == ".mp4" else PillowWriter(fps=fps)
-    anim.save(str(out), writer=writer, dpi=80)
+    drawn = None if progress is None else (lambda k, n: progress("frames", k + 1, n))
+    anim.save(str(out), writer=writer, dpi=80, progress_callback=drawn)
     plt.close(fig)
 
 
 def render_stored_leg(store: Any, run_id: str, trial: int, leg: int, out: Path,
-                      every: int = 2) -> dict[str, Any]:
-    """Replay and animate one stored leg; returns frames, replayed and stored outcomes."""
+                      every: int = 2, progress: Progress | None = None) -> dict[str, Any]:
+    """Replay and animate one stored leg, drawing every ``every``-th step; returns frames,
+    replayed and stored outcomes. ``progress`` follows the replay, then the drawing."""
     from navkit.eval.config import scenario_digest
     from navkit.scenario import Scenario
     from navkit.sim.engine import static_world
@@ -235,15 +248,16 @@ def render_stored_leg(store: Any, run_id: str, trial: int, leg: int, out: Path,
     scenario: Scenario = Scenario.model_validate_json(js)
     stored = next((lg for lg in store.legs(run_id, complete_only=False)
                    if lg["trial"] == trial and lg["leg"] == leg), None)
-    frames, outcome = record_leg(cfg, js, trial, leg, every=every)
+    frames, outcome = record_leg(cfg, js, trial, leg, every=every, progress=progress)
     sim_dt = scenario.sim.dt
     static_map = static_world(scenario)[0]
     title = (f"{cfg.planner} | {cfg.world} | {cfg.peds} peds | {cfg.perception} | "
              f"trial {trial} leg {leg}: {outcome}")
     save_leg_animation(static_map, frames, scenario.robot.radius, scenario.crowd.radius, out,
-                       fps=max(1, round(1.0 / (sim_dt * every))), title=title)
+                       fps=max(1, round(1.0 / (sim_dt * every))), title=title,
+                       progress=progress)
     return {"frames": len(frames), "outcome": outcome,
             "stored_outcome": stored["outcome"] if stored else None}
 
 
-__all__ = ["Frame", "record_leg", "render_stored_leg", "save_leg_animation"]
+__all__ = ["Frame", "Progress", "record_leg", "render_stored_leg", "save_leg_animation"]
