@@ -1,5 +1,5 @@
-"""Learning commands: ``navkit train demos|cnn|dagger|drlvo|drl|all|ship``, ``navkit bench
-learned`` and ``navkit bench train``.
+"""Learning commands: ``navkit train demos|cnn|dagger|drlvo|drl|a1-rd|a1-rc|all|ship``,
+``navkit bench learned`` and ``navkit bench train``.
 
 torch, gymnasium and stable-baselines3 are imported inside the commands, so that
 ``navkit --help`` stays instant.
@@ -19,7 +19,8 @@ from navkit.cli.common import guarded, print_rows
 DEFAULT_OUT = Path("navkit-train")  # the same default as navkit.learning.pipeline
 
 train_app = typer.Typer(no_args_is_help=True, help="Train the learned planners (demos, CNN, "
-                        "DAgger, PPO for DRL-VO and DRL), resumable; see docs/learning.md.")
+                        "DAgger, PPO for DRL-VO and DRL, PPO from scratch for A1-RD and "
+                        "A1-RC), resumable; see docs/learning.md.")
 
 
 def register(app: typer.Typer) -> None:
@@ -162,6 +163,31 @@ def train_drl(out: Path = _OUT, steps: int = _STEPS, workers: int = _WORKERS) ->
     _ppo("drl", out, steps, workers)
 
 
+_A1_STEPS = typer.Option(300_000, "--steps", min=1, help="PPO environment steps (decisions "
+                         "at 10 Hz)")
+
+
+def _a1(kind: str, out: Path, steps: int, workers: int) -> None:
+    from navkit.learning.pipeline import PipelineConfig, stage_a1
+
+    cfg = PipelineConfig(imitation=_imitation(workers), a1_ppo={"total_steps": steps})
+    command = "navkit " + " ".join(sys.argv[1:])
+    res = _stage(lambda p: stage_a1(out, kind, cfg, p, command=command))
+    typer.echo(_best_line(kind, res, out))
+
+
+@train_app.command("a1-rd")
+def train_a1_rd(out: Path = _OUT, steps: int = _A1_STEPS, workers: int = _WORKERS) -> None:
+    """PPO from scratch for A1-RD (discrete actions); needs no other stage."""
+    _a1("a1-rd", out, steps, workers)
+
+
+@train_app.command("a1-rc")
+def train_a1_rc(out: Path = _OUT, steps: int = _A1_STEPS, workers: int = _WORKERS) -> None:
+    """PPO from scratch for A1-RC (continuous actions); needs no other stage."""
+    _a1("a1-rc", out, steps, workers)
+
+
 @train_app.command("ship")
 def train_ship(out: Path = _OUT,
                dest: Path | None = typer.Option(None, "--dest", help="default: the package's "
@@ -178,15 +204,17 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
               demo_trials: int = typer.Option(24, "--demo-trials", min=1),
               dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
               steps: int = _STEPS,
+              a1_steps: int = typer.Option(300_000, "--a1-steps", min=1,
+                                           help="PPO environment steps of each A1 stage"),
               do_ship: bool = typer.Option(True, "--ship/--no-ship", help="copy the weights "
                                            "into the package when done")) -> None:
-    """The whole pipeline: demos, cnn, dagger, drlvo, drl (each resumed or skipped when
-    done), then shipping; see docs/learning.md."""
+    """The whole pipeline: demos, cnn, dagger, drlvo, drl, a1-rd, a1-rc (each resumed or
+    skipped when done), then shipping; see docs/learning.md."""
     from navkit.learning.pipeline import PipelineConfig, run_all
 
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
                                               dagger_rounds=dagger_rounds, network=network),
-                         ppo={"total_steps": steps})
+                         ppo={"total_steps": steps}, a1_ppo={"total_steps": a1_steps})
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))
     typer.echo("stage wall times: " + ", ".join(

@@ -86,18 +86,22 @@ class DRLVOEnv(gym.Env):
     # --- the trial behind the episodes ---------------------------------------------------
     def _new_trial(self, seed: int) -> None:
         from navkit.eval.protocol import Trial
-        from navkit.learning.imitation import TrialSpec, trial_task
+        from navkit.learning.imitation import TrialSpec
 
         peds = self.peds
         if not isinstance(peds, int):
             lo, hi = peds
             peds = int(np.random.default_rng([seed, 2]).integers(lo, hi + 1))
-        task = trial_task(TrialSpec(self.world, peds, self.legs, seed),
-                          random_goals=self.random_goals, perception=self.perception)
-        self.trial_ = Trial(task)
+        self.trial_ = Trial(self._task(TrialSpec(self.world, peds, self.legs, seed)))
         self.leg_ = -1
         self.failed_ = False
         self.spec_ = self.trial_.spec
+
+    def _task(self, spec: Any) -> Any:
+        """The protocol task of a trial (:func:`~navkit.learning.imitation.trial_task`)."""
+        from navkit.learning.imitation import trial_task
+
+        return trial_task(spec, random_goals=self.random_goals, perception=self.perception)
 
     def _start_leg(self) -> np.ndarray:
         self.leg_ += 1
@@ -126,13 +130,13 @@ class DRLVOEnv(gym.Env):
 
         if self.observation_ is None:
             raise RuntimeError("call reset() before step()")
-        v, w = action_to_command(action, self.spec_.v_max, self.spec_.w_max)
+        v, w = self._command(action)
         try:
             obs = self._steps.send(Decision(Command(v, w)))
         except StopIteration as stop:
             leg = stop.value
             self.failed_ = leg.outcome != "success"
-            reward = leg_end_reward(leg.outcome, self.reward_config)
+            reward = self._end_reward(leg.outcome)
             info = {"outcome": leg.outcome, "is_success": leg.outcome == "success",
                     "collision_kind": leg.metrics.get("collision_kind"), "v": v, "w": w}
             self.observation_ = None if leg.outcome == "error" else self.observation_
@@ -140,11 +144,25 @@ class DRLVOEnv(gym.Env):
                         else np.zeros(self.observation_space.shape, np.float32))
             truncated = leg.outcome == "timeout"
             return features, float(reward), not truncated, truncated, info
-        terms = step_reward(self._goal_distance, obs, self.reward_config)
-        self._goal_distance = float(np.hypot(*obs.goal))
+        terms = self._step_reward(obs)
         self.observation_ = obs
         info = {"outcome": None, "is_success": False, "v": v, "w": w, **terms.as_dict()}
         return self._features(), float(terms.total), False, False, info
+
+    # --- what a variant changes (navkit.learning.a1_env) ------------------------------------
+    def _command(self, action: Any) -> tuple[float, float]:
+        """The (v [m/s], w [rad/s]) of an action."""
+        return action_to_command(action, self.spec_.v_max, self.spec_.w_max)
+
+    def _step_reward(self, obs: Any) -> Any:
+        """The reward terms (``total``, ``as_dict()``) of the step that led to ``obs``."""
+        terms = step_reward(self._goal_distance, obs, self.reward_config)
+        self._goal_distance = float(np.hypot(*obs.goal))
+        return terms
+
+    def _end_reward(self, outcome: str) -> float:
+        """The reward of a leg's last step, by its protocol outcome."""
+        return leg_end_reward(outcome, self.reward_config)
 
     def close(self) -> None:
         self.observation_ = None

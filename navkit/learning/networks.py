@@ -36,6 +36,7 @@ torch is imported when this module is; import it lazily from code that does not 
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -259,6 +260,29 @@ class ActorCritic(nn.Module):
             raise RuntimeError("this ActorCritic was built without a critic")
         f = self.features(obs)
         return self.action(self.pi(f)), self.value(self.vf(f)).squeeze(-1)
+
+    # what PPO (navkit.learning.ppo) asks of a policy
+    def policy_head(self, feats: torch.Tensor) -> torch.Tensor:
+        """The mean actions (B, 2) from the features."""
+        return self.action(self.pi(feats))
+
+    def log_prob(self, mean: torch.Tensor, actions: torch.Tensor
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(log-density (B,), entropy (B,)) of ``actions`` (B, 2) under the Gaussian of mean
+        ``mean`` and the state-independent standard deviation."""
+        log_std = self.log_std
+        logp = (-0.5 * ((actions - mean) / log_std.exp()) ** 2 - log_std
+                - 0.5 * math.log(2 * math.pi)).sum(-1)
+        entropy = (log_std + 0.5 * (1.0 + math.log(2 * math.pi))).sum().expand(mean.shape[0])
+        return logp, entropy
+
+    def critic_value(self, obs: torch.Tensor, feats: torch.Tensor) -> torch.Tensor:
+        """Values (B,): the critic head on the policy's features, gradient stopped (value
+        regression does not move the features the actor relies on)."""
+        return self.value(self.vf(feats.detach())).squeeze(-1)
+
+    def critic_parameters(self) -> list[nn.Parameter]:
+        return list(self.vf.parameters()) + list(self.value.parameters())
 
 
 class LinearHeadCNN(nn.Module):

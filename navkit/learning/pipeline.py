@@ -11,7 +11,9 @@ is skipped, one that was interrupted continues from its files):
    learner is refitted on everything; the round kept is the best on the selection trials;
 4. ``drlvo`` / ``drl``: PPO on the paper's reward (with / without r_d) from the DAgger policy
    (:mod:`navkit.learning.ppo`), with a decaying imitation term toward the teacher's labels;
-5. shipping: the kept weight files into the package with their manifest entries.
+5. ``a1-rd`` / ``a1-rc``: PPO from scratch for the A1 baselines (:mod:`navkit.learning.a1`),
+   with :data:`A1_PPO` (they need none of the earlier stages);
+6. shipping: the kept weight files into the package with their manifest entries.
 
 Every stage writes ``summary.json``; :mod:`navkit.report.training` draws the curves from the
 logs (``navkit plot training DIR``).
@@ -30,6 +32,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from navkit.learning.a1 import A1_KINDS
 from navkit.learning.imitation import (
     FitConfig,
     append_log,
@@ -225,6 +228,36 @@ class PipelineConfig:
     ppo: dict[str, Any] = field(default_factory=dict)
     """PPOConfig overrides (see :mod:`navkit.learning.ppo`)"""
     kinds: tuple[str, ...] = ("drlvo", "drl")
+    a1_ppo: dict[str, Any] = field(default_factory=dict)
+    """PPOConfig overrides of the A1 stages, over :data:`A1_PPO`"""
+    a1_kinds: tuple[str, ...] = ("a1-rd", "a1-rc")
+
+
+#: PPO settings of the A1 stages (over PPOConfig's): from scratch, so no imitation term, no
+#: critic warm-up and a larger learning rate than the fine-tuning of DRL-VO; the reference's
+#: entropy bonus (0.003) and 4 epochs; smaller minibatches for the small network; the
+#: Gaussian of A1-RC starts at a standard deviation of 0.6 (of the action range [-1, 1]).
+A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
+                          "batch_size": 256, "bc_coef": 0.0, "bc_final": 0.0,
+                          "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5}
+
+
+def stage_a1(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress,
+             command: str = "") -> dict[str, Any]:
+    """PPO for the A1 baseline ``kind`` (``a1-rd`` or ``a1-rc``) from scratch; its summary
+    also records the machine and ``command`` (shipping reads them when the stage ran
+    outside ``navkit train all``)."""
+    from navkit.learning.ppo import PPOConfig, train_ppo
+
+    done = _summary(out / kind)
+    if done:
+        return done
+    ppo = PPOConfig(**{"workers": cfg.imitation.workers, "threads": cfg.imitation.threads,
+                       "select_trials": cfg.imitation.select_trials,
+                       "select_goals": cfg.imitation.select_goals, **A1_PPO, **cfg.a1_ppo})
+    summary = train_ppo(out, kind, None, ppo, progress)
+    return _write_summary(out / kind, summary | {"command": command,
+                                                 "machine": machine_info()})
 
 
 def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress
@@ -261,6 +294,8 @@ def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = n
         ("cnn", lambda: stage_cnn(out, cfg.imitation, progress)),
         ("dagger", lambda: stage_dagger(out, cfg.imitation, progress))]
     stages += [(k, lambda k=k: stage_ppo(out, k, cfg, progress)) for k in cfg.kinds]
+    stages += [(k, lambda k=k: stage_a1(out, k, cfg, progress, command))
+               for k in cfg.a1_kinds]
     for name, run in stages:
         summary = run()
         record["stages"][name] = {"wall_s": summary.get("wall_s"),
@@ -270,11 +305,12 @@ def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = n
     record["wall_s"] = sum(float(s["wall_s"] or 0.0) for s in record["stages"].values())
     record_path.write_text(json.dumps(record, indent=1))
     if do_ship:
-        record["shipped"] = [str(p) for p in ship(out, ("cnn",) + tuple(cfg.kinds))]
+        record["shipped"] = [str(p) for p in ship(out, ("cnn",) + tuple(cfg.kinds)
+                                                  + tuple(cfg.a1_kinds))]
     return record
 
 
-def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
+def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a1-rc"),
          dest: Path | None = None) -> list[Path]:
     """Copy ``out/<kind>/best.pt`` into the package weights folder as ``<kind>-<network>.pt``
     with a manifest entry: the pipeline's command, commit, machine and wall time, the stage's
@@ -298,11 +334,21 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
         target = dest / f"{kind}-{info['network']}.pt"
         shutil.copyfile(src, target)
         entry = {"kind": kind, "network": info["network"], "format": info["format"],
-                 "features": info["features"], "command": record.get("command"),
-                 "machine": record.get("machine"), "pipeline_wall_s": record.get("wall_s"),
+                 "features": info["features"],
+                 "command": record.get("command") or summary.get("command"),
+                 "machine": record.get("machine") or summary.get("machine"),
+                 "pipeline_wall_s": record.get("wall_s"),
                  "wall_s": summary.get("wall_s"), "training": summary.get("config"),
-                 "selected_by": summary.get("best"),
-                 "demos": {k: demos.get(k) for k in ("trials", "samples", "teacher_success")}}
+                 "selected_by": summary.get("best")}
+        if kind in A1_KINDS:
+            entry["steps"] = {"ppo_env_steps_total": summary.get("steps"),
+                              "ppo_env_steps_selected": (summary.get("best") or {}).get(
+                                  "steps")}
+            entry["init"] = summary.get("init")
+            write_manifest_entry(target, entry)
+            shipped.append(target)
+            continue
+        entry["demos"] = {k: demos.get(k) for k in ("trials", "samples", "teacher_success")}
         if kind == "cnn":
             entry["steps"] = {"demo_samples": summary.get("samples"),
                               "epochs": len(summary.get("epochs", []))}
@@ -320,5 +366,6 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl"),
     return shipped
 
 
-__all__ = ["DEFAULT_OUT", "ImitationConfig", "PipelineConfig", "machine_info", "run_all",
-           "ship", "stage_cnn", "stage_dagger", "stage_demos", "stage_ppo"]
+__all__ = ["A1_PPO", "DEFAULT_OUT", "ImitationConfig", "PipelineConfig", "machine_info",
+           "run_all", "ship", "stage_a1", "stage_cnn", "stage_dagger", "stage_demos",
+           "stage_ppo"]

@@ -1,9 +1,14 @@
-"""The learned planners ``drlvo``, ``drl`` and ``cnn``, and their weight files.
+"""The learned planners ``drlvo``, ``drl``, ``cnn``, ``a1-rd`` and ``a1-rc``, and their
+weight files.
 
 - ``drlvo``: DRL-VO (Xie & Dames, T-RO 2023), PPO with the full reward, fine-tuned from the CNN;
 - ``drl``: the paper's DRL ablation, the same without the velocity-obstacle reward r_d;
 - ``cnn``: the supervised CNN baseline (Xie, Xin & Dames, IROS 2021) regressed on the
-  expert's demonstrations.
+  expert's demonstrations;
+- ``a1-rd``, ``a1-rc``: the raw-data baselines of Guldenring et al. (IROS 2020) as the DRL-VO
+  paper ran them: a 1-D CNN on 90 scan sectors and 8 path waypoints, discrete or continuous
+  actions, PPO from scratch, 10 Hz decisions (:mod:`navkit.learning.a1`; the planners at the
+  end of this module). What follows up to "Weight files" is about the first three.
 
 Each decision builds the DRL-VO observation from the planner's Observation
 (:func:`navkit.learning.features.drlvo_features`), runs the network and maps its action
@@ -57,16 +62,22 @@ import numpy as np
 from pydantic import Field
 
 from navkit.learning import WEIGHTS_DIR
+from navkit.learning.a1 import (
+    A1_KINDS,
+    DECISION_HZ,
+    A1ObservationConfig,
+    a1_observation,
+    command_of,
+)
 from navkit.learning.features import FeatureConfig, drlvo_features
-from navkit.planners.base import Command, CommandDebug, Planner, PlannerParams
-from navkit.planners.observation import Observation
+from navkit.planners import Command, CommandDebug, Observation, Planner, PlannerParams
 from navkit.robot import RobotSpec
 
 FORMAT = "navkit.learning/1"
 #: the network of the shipped default weights
 DEFAULT_NETWORK = "cpu"
 MANIFEST = "manifest.json"
-KINDS = ("drlvo", "drl", "cnn")
+KINDS = ("drlvo", "drl", "cnn", "a1-rd", "a1-rc")
 
 
 class WeightsError(ValueError):
@@ -193,8 +204,11 @@ def check_values(path: Path, state: Any) -> None:
 
 
 def load_policy(path: Path | str, network: str | None = None, kind: str | None = None,
-                check_manifest: bool = True) -> tuple[Any, FeatureConfig, dict[str, Any]]:
-    """(ActorCritic in eval mode, its FeatureConfig, the file's payload without weights).
+                check_manifest: bool = True) -> tuple[Any, Any, dict[str, Any]]:
+    """(the policy in eval mode, its observation configuration, the file's payload without
+    weights): an ActorCritic and its FeatureConfig for drlvo, drl and cnn, an
+    :class:`~navkit.learning.a1_networks.A1Network` and its
+    :class:`~navkit.learning.a1.A1ObservationConfig` for a1-rd and a1-rc.
 
     ``network`` / ``kind``, when given, must match the file's. Raises :class:`WeightsError`
     naming the file when it is missing, not a navkit weight file, corrupt (a record failing
@@ -203,8 +217,6 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
     ``check_manifest``) differs from the sha256 recorded in any manifest beside it.
     """
     import torch
-
-    from navkit.learning.networks import ActorCritic, network_spec
 
     p = Path(path)
     if not p.is_file():
@@ -230,12 +242,9 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
     if kind is not None and payload.get("kind") != kind:
         raise WeightsError(f"weights file {p} holds {payload.get('kind')!r} weights, not "
                            f"{kind!r}")
-    try:
-        spec = network_spec(file_net)
-    except ValueError as exc:
-        raise WeightsError(f"weights file {p}: {exc}") from exc
     check_values(p, payload.get("state_dict"))
-    model = ActorCritic(spec, critic=bool(payload.get("critic", True)))
+    model, feats = _model_of(p, str(payload["kind"]), file_net, bool(payload.get("critic", True)),
+                             dict(payload.get("features") or {}))
     try:
         model.load_state_dict(payload["state_dict"], strict=True)
     except (RuntimeError, KeyError, TypeError) as exc:
@@ -243,9 +252,28 @@ def load_policy(path: Path | str, network: str | None = None, kind: str | None =
         raise WeightsError(f"weights file {p} does not fit the {file_net!r} network: "
                            f"{msg}") from exc
     model.eval()
-    feats = FeatureConfig.from_dict(dict(payload.get("features") or {}))
     info = {k: v for k, v in payload.items() if k != "state_dict"}
     return model, feats, info
+
+
+def _model_of(path: Path, kind: str, network: str, critic: bool, features: dict[str, Any]
+              ) -> tuple[Any, Any]:
+    """(an untrained network of a weight file's kind and network, its observation
+    configuration); :class:`WeightsError` for a network the kind does not have."""
+    if kind in A1_KINDS:
+        from navkit.learning.a1_networks import A1_NETWORK, A1Network
+
+        if network != A1_NETWORK:
+            raise WeightsError(f"weights file {path}: {kind} weights need the {A1_NETWORK!r} "
+                               f"network, the file names {network!r}")
+        return A1Network(kind, critic=critic), A1ObservationConfig.from_dict(features)
+    from navkit.learning.networks import ActorCritic, network_spec
+
+    try:
+        spec = network_spec(network)
+    except ValueError as exc:
+        raise WeightsError(f"weights file {path}: {exc}") from exc
+    return ActorCritic(spec, critic=critic), FeatureConfig.from_dict(features)
 
 
 class LearnedParams(PlannerParams):
@@ -300,11 +328,12 @@ class LearnedParams(PlannerParams):
 _CACHE: dict[tuple[str, str, str, str], tuple[Any, Any, FeatureConfig, dict[str, Any]]] = {}
 
 
-class _LearnedPlanner(Planner):
-    """Common implementation of the three learned planners (not registered itself)."""
+class _WeightsPlanner(Planner):
+    """A planner that runs a weight file of ``kind`` (not registered itself)."""
 
     kind: str = ""
-    Params = LearnedParams
+    #: the network of the shipped file
+    default_network: str = DEFAULT_NETWORK
 
     def __init__(self, params: Any = None, /, **overrides: Any) -> None:
         super().__init__(params, **overrides)
@@ -312,15 +341,31 @@ class _LearnedPlanner(Planner):
         # before its first leg (with one line naming the file), not at every decision
         self.load()
 
+    def load(self) -> Any:
+        raise NotImplementedError
+
     def _weights_path(self) -> Path:
         p = self.params
-        return Path(p.weights) if p.weights else default_weights(self.kind,
-                                                                 p.network or DEFAULT_NETWORK)
+        return Path(p.weights) if p.weights else default_weights(
+            self.kind, p.network or self.default_network)
 
     def data_digest(self) -> dict[str, str]:
         """The weight file's sha256 (a stored run is tied to the weights it ran)."""
         path = self._weights_path()
         return {"weights_sha256": sha256_file(path)} if path.is_file() else {}
+
+    def _set_threads(self) -> None:
+        if self.params.threads is not None:
+            import torch
+
+            if torch.get_num_threads() != self.params.threads:
+                torch.set_num_threads(self.params.threads)
+
+
+class _LearnedPlanner(_WeightsPlanner):
+    """Common implementation of the three DRL-VO-observation planners (not registered)."""
+
+    Params = LearnedParams
 
     def load(self) -> tuple[Any, Any, FeatureConfig, dict[str, Any]]:
         """The network (cached per process and file), its batch-1 inference function
@@ -347,11 +392,7 @@ class _LearnedPlanner(Planner):
 
     def reset(self, robot: RobotSpec, goal: np.ndarray, *, seed: int | None = None) -> None:
         super().reset(robot, goal, seed=seed)
-        if self.params.threads is not None:
-            import torch
-
-            if torch.get_num_threads() != self.params.threads:
-                torch.set_num_threads(self.params.threads)
+        self._set_threads()
         self.model_, self.forward_, self.features_, self.info_ = self.load()
         if self.params.barn:
             self.features_ = dataclasses.replace(self.features_, fov="full",
@@ -448,7 +489,108 @@ class CNNPlanner(_LearnedPlanner, name="cnn",
     kind = "cnn"
 
 
-__all__ = ["CNNPlanner", "DRLPlanner", "DRLVOPlanner", "FORMAT", "KINDS", "LearnedParams",
+class A1Params(PlannerParams):
+    """Parameters of the A1 planners."""
+
+    network: Literal["cnn1d"] | None = Field(
+        None, description="network [-]: the A1 1-D CNN ('cnn1d', the only one); None: the "
+        "weights file's")
+    weights: str | None = Field(None, description="weight file [path]; default: the shipped "
+                                "<planner>-cnn1d.pt")
+    sample: bool = Field(False, description="draw actions from the policy (a1-rd: its "
+                         "categorical, a1-rc: its Gaussian) instead of the most likely one [-]")
+    threads: int | None = Field(1, ge=1, le=64, description="torch CPU threads set at reset "
+                                "(process-wide); None leaves torch's setting [-]")
+
+
+#: loaded A1 weights: (module, observation configuration, file info)
+_A1_CACHE: dict[tuple[str, str], tuple[Any, A1ObservationConfig, dict[str, Any]]] = {}
+
+
+class _A1Planner(_WeightsPlanner):
+    """Common implementation of the A1 baselines (not registered itself).
+
+    Decides at 10 Hz: the evaluation asks it at that rate (``control_hz``); asked more often
+    (another protocol rate, a driver of its own), it repeats its last command until 0.1 s of
+    observation time have passed. Each decision builds the A1 observation
+    (:func:`navkit.learning.a1.a1_observation`), runs the network and maps the action
+    (:func:`navkit.learning.a1.command_of`), clipped to the robot's limits."""
+
+    Params = A1Params
+    default_network = "cnn1d"
+    control_hz = DECISION_HZ
+
+    def load(self) -> tuple[Any, A1ObservationConfig, dict[str, Any]]:
+        """The network (cached per process and file), its observation configuration and
+        file info."""
+        p = self.params
+        path = self._weights_path()
+        if not p.weights and not path.exists():
+            raise WeightsError(f"weights file {path} not found: train {self.kind} with "
+                               f"`navkit train {self.kind}` and pass -P weights=FILE")
+        key = (str(path.resolve()), str(path.stat().st_mtime_ns) if path.exists() else "")
+        if key not in _A1_CACHE:
+            _A1_CACHE[key] = load_policy(path, network=p.network, kind=self.kind)
+        return _A1_CACHE[key]
+
+    def reset(self, robot: RobotSpec, goal: np.ndarray, *, seed: int | None = None) -> None:
+        super().reset(robot, goal, seed=seed)
+        self._set_threads()
+        self.model_, self.features_, self.info_ = self.load()
+        self.held_: Command | None = None
+        self.decided_at_ = -math.inf
+
+    def policy_action(self, obs: Observation) -> Any:
+        """The network's action for ``obs``: an index into the discrete actions (a1-rd) or
+        a in [-1, 1]^2 (a1-rc); the most likely one, or a sample."""
+        import torch
+
+        x = a1_observation(obs, self.features_)
+        with torch.no_grad():
+            out = self.model_(torch.from_numpy(x[None]))[0].numpy().astype(float)
+        if self.kind == "a1-rd":
+            if not self.params.sample:
+                return int(np.argmax(out))
+            prob = np.exp(out - out.max())
+            return int(self.rng_.choice(out.size, p=prob / prob.sum()))
+        if self.params.sample:
+            std = np.exp(self.model_.log_std.detach().numpy().astype(float))
+            out = out + std * self.rng_.standard_normal(2)
+        return np.clip(np.nan_to_num(out), -1.0, 1.0)
+
+    def act(self, obs: Observation) -> Command:
+        if self.held_ is not None and obs.time - self.decided_at_ < 1.0 / DECISION_HZ - 1e-6:
+            return self.held_
+        a = self.policy_action(obs)
+        v, w = obs.robot.clip(*command_of(self.kind, a))
+        info = ({"action": float(a)} if self.kind == "a1-rd"
+                else {"a0": float(a[0]), "a1": float(a[1])})
+        self.held_ = Command(v, w, CommandDebug(info=info))
+        self.decided_at_ = float(obs.time)
+        return self.held_
+
+
+class A1RDPlanner(_A1Planner, name="a1-rd",
+                  description="A1-RD: PPO policy on a 360 deg scan of 90 sectors and 8 path "
+                              "waypoints, 6 discrete actions, 10 Hz",
+                  paper="Guldenring et al., IROS 2020 (as run in Xie & Dames, T-RO 2023)"):
+    """A1-RD: the raw-data baseline with discrete actions."""
+
+    kind = "a1-rd"
+
+
+class A1RCPlanner(_A1Planner, name="a1-rc",
+                  description="A1-RC: PPO policy on a 360 deg scan of 90 sectors and 8 path "
+                              "waypoints, continuous v in [0, 0.5] m/s and w in [-0.5, 0.5] "
+                              "rad/s, 10 Hz",
+                  paper="Guldenring et al., IROS 2020 (as run in Xie & Dames, T-RO 2023)"):
+    """A1-RC: the raw-data baseline with continuous actions."""
+
+    kind = "a1-rc"
+
+
+__all__ = ["A1Params", "A1RCPlanner", "A1RDPlanner", "CNNPlanner", "DRLPlanner",
+           "DRLVOPlanner", "FORMAT", "KINDS", "LearnedParams",
            "MAX_ABS_WEIGHT", "WeightsError", "check_archive", "check_manifests", "check_values",
            "default_weights", "load_policy", "read_manifest", "save_policy",
            "sha256_file", "write_manifest_entry"]

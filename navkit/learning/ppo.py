@@ -1,4 +1,4 @@
-"""PPO for DRL-VO and DRL on the protocol's own legs, with a decaying imitation term.
+"""PPO for DRL-VO, DRL and the A1 baselines on the protocol's own legs.
 
 Proximal policy optimisation (Schulman, Wolski, Dhariwal, Radford & Klimov, "Proximal Policy
 Optimization Algorithms", 2017) with generalised advantage estimation (Schulman et al.,
@@ -33,6 +33,12 @@ place; three runs from a cloned policy collapsed within 5,000 steps here, docs/l
   from the reported ones), the starting policy included, so the kept policy is never worse
   than the start on those trials.
 
+The A1 baselines (``a1-rd``, ``a1-rc``; :mod:`navkit.learning.a1`) run the same loop from
+scratch: a freshly initialised :class:`~navkit.learning.a1_networks.A1Network`, decisions at
+10 Hz (the trials' ``control_hz``), the A1 reward, no teacher and no imitation term
+(``bc_coef`` 0), an entropy bonus (``ent_coef``) and no selection of the untrained start.
+The kind's :class:`_Family` says how its rollouts are recorded and read back.
+
 Everything is resumable: ``state.json`` and weights-only torch state dicts per iteration.
 """
 
@@ -49,6 +55,14 @@ from typing import Any
 
 import numpy as np
 
+from navkit.learning.a1 import (
+    A1_KINDS,
+    A1ObservationConfig,
+    A1Reward,
+    a1_observation,
+    command_of,
+)
+from navkit.learning.a1_env import at_decision_rate
 from navkit.learning.demos import DemoBuffer, DemoSet
 from navkit.learning.env import action_to_command, command_to_action
 from navkit.learning.features import FeatureConfig, drlvo_features
@@ -68,11 +82,14 @@ from navkit.learning.rewards import (
     protocol_reward_config,
     step_reward,
 )
-from navkit.planners.base import Command, Planner
+from navkit.planners import Command, Planner
 
 Progress = Callable[[float, float, str], None]
 #: first training-trial index of the PPO rollouts (the imitation stages use lower ones)
 ROLLOUT_TRIAL0 = 1_000_000
+#: offset of each kind's rollout trials from ROLLOUT_TRIAL0 (disjoint training trials)
+ROLLOUT_OFFSETS = {"drlvo": 0, "drl": 500_000, "a1-rd": 1_000_000, "a1-rc": 1_500_000}
+PPO_KINDS = tuple(ROLLOUT_OFFSETS)
 
 
 @dataclass
@@ -95,6 +112,8 @@ class PPOConfig:
     bc_coef: float = 1.0
     bc_final: float = 0.05
     critic_warmup_iters: int = 2
+    ent_coef: float = 0.0
+    """weight of the policy's entropy in the actor's loss [-]"""
     select_every: int = 6
     """iterations between selections (2 x 25 lobby legs each)"""
     select_trials: int = 2
@@ -121,6 +140,7 @@ class RolloutPlanner(Planner):
         self.logp: list[float] = []
         self.rewards: list[float] = []
         self.dones: list[bool] = []
+        self.speeds: list[float] = []
         self.episodes = -1
 
     def reset(self, robot: Any, goal: np.ndarray, *, seed: int | None = None) -> None:
@@ -149,6 +169,7 @@ class RolloutPlanner(Planner):
         self.actions.append(a.astype(np.float32))
         self.logp.append(logp)
         v, w = action_to_command(a, 0.5, 2.0)
+        self.speeds.append(v)
         return Command(v, w)
 
     def end_leg(self, leg: Any) -> None:
@@ -160,33 +181,144 @@ class RolloutPlanner(Planner):
         self.prev_dist_ = None
 
 
-def _rollout(job: tuple[str, Any, bool, str]) -> dict[str, Any]:
+class A1RolloutPlanner(Planner):
+    """Samples an A1 policy (the categorical of ``a1-rd``, the Gaussian of ``a1-rc``) and
+    records each decision's observation, action, log-probability, commanded speed and the A1
+    reward of the transition it ends. Not registered."""
+
+    def __init__(self, model: Any, kind: str, seed: int):
+        super().__init__()
+        self.model, self.kind = model, kind
+        self.rng = np.random.default_rng(seed)
+        self.observation = A1ObservationConfig()
+        self.reward = A1Reward(observation=self.observation)
+        self.log_std = (None if model.discrete
+                        else model.log_std.detach().numpy().astype(float).copy())
+        self.obs: list[np.ndarray] = []
+        self.actions: list[Any] = []
+        self.logp: list[float] = []
+        self.rewards: list[float] = []
+        self.dones: list[bool] = []
+        self.speeds: list[float] = []
+
+    def act(self, obs: Any) -> Command:
+        import torch
+
+        if self.reward.started:
+            self.rewards.append(self.reward.step(obs).total)
+            self.dones.append(False)
+        else:
+            self.reward.start(obs)
+        x = a1_observation(obs, self.observation)
+        with torch.no_grad():
+            out = self.model(torch.from_numpy(x[None]))[0].numpy().astype(float)
+        if self.log_std is None:
+            z = out - out.max()
+            logp_all = z - math.log(float(np.exp(z).sum()))
+            prob = np.exp(logp_all)
+            a: Any = int(self.rng.choice(len(out), p=prob / prob.sum()))
+            logp = float(logp_all[a])
+        else:
+            std = np.exp(self.log_std)
+            a = (out + std * self.rng.standard_normal(2)).astype(np.float32)
+            logp = float(np.sum(-0.5 * ((a - out) / std) ** 2 - self.log_std
+                                - 0.5 * math.log(2 * math.pi)))
+        v, w = command_of(self.kind, a)
+        v, w = obs.robot.clip(v, w)
+        self.obs.append(x)
+        self.actions.append(a)
+        self.logp.append(logp)
+        self.speeds.append(v)
+        return Command(v, w)
+
+    def end_leg(self, leg: Any) -> None:
+        """The leg's last transition: the A1 reward of its protocol outcome."""
+        if self.reward.started:
+            self.rewards.append(self.reward.end(leg.outcome))
+            self.dones.append(True)
+
+
+def _transitions(rec: Any, n: int) -> dict[str, np.ndarray]:
+    """The recorded rewards, episode ends and speeds of ``n`` decisions (a trial that failed
+    mid-leg has its open episode closed)."""
+    if len(rec.rewards) < n:
+        rec.rewards.append(0.0)
+        rec.dones.append(True)
+    return {"logp": np.asarray(rec.logp, np.float32),
+            "reward": np.asarray(rec.rewards[:n], np.float32),
+            "done": np.asarray(rec.dones[:n], bool), "v": np.asarray(rec.speeds, np.float32)}
+
+
+def _rollout(job: tuple[str, Any, str, str]) -> dict[str, Any]:
     """Worker: one protocol trial with the policy in ``weights`` -> transitions file."""
     import torch
 
     from navkit.eval.protocol import resolve_planner, run_trial
     from navkit.learning.policies import load_policy
 
-    weights, spec, heading, out = job
+    weights, spec, kind, out = job
     torch.set_num_threads(1)
     model, _, _ = load_policy(weights, check_manifest=False)
-    log_std = model.log_std.detach().numpy().copy()
-    reward = protocol_reward_config(heading)
-    rec = RolloutPlanner(model, log_std, resolve_planner(TEACHER)(), spec.seed, reward)
-    result = run_trial(trial_task(spec), planner=rec, on_leg=rec.end_leg)
-    n = len(rec.actions)
-    if len(rec.rewards) < n:  # a trial that failed mid-leg: close the open episode
-        rec.rewards.append(0.0)
-        rec.dones.append(True)
-    arrays = rec.buffer.arrays() | {
-        "taken": np.asarray(rec.actions, np.float32).reshape(-1, 2),
-        "logp": np.asarray(rec.logp, np.float32), "reward": np.asarray(rec.rewards[:n],
-                                                                       np.float32),
-        "done": np.asarray(rec.dones[:n], bool)}
+    rec: Any
+    if kind in A1_KINDS:
+        rec = A1RolloutPlanner(model, kind, spec.seed)
+        result = run_trial(at_decision_rate(trial_task(spec)), planner=rec,
+                           on_leg=rec.end_leg)
+        n = len(rec.actions)
+        arrays = {"obs": np.asarray(rec.obs, np.float32).reshape(n, -1),
+                  "taken": (np.asarray(rec.actions, np.int64) if model.discrete
+                            else np.asarray(rec.actions, np.float32).reshape(-1, 2))}
+    else:
+        log_std = model.log_std.detach().numpy().copy()
+        reward = protocol_reward_config(kind == "drlvo")
+        rec = RolloutPlanner(model, log_std, resolve_planner(TEACHER)(), spec.seed, reward)
+        result = run_trial(trial_task(spec), planner=rec, on_leg=rec.end_leg)
+        n = len(rec.actions)
+        arrays = rec.buffer.arrays() | {
+            "taken": np.asarray(rec.actions, np.float32).reshape(-1, 2)}
+    arrays |= _transitions(rec, n)
     np.savez(out, **arrays)
     legs = [leg.outcome for leg in result.legs]
     return {"file": out, "steps": n, "legs": legs, "seed": spec.seed,
             "return": float(np.sum(arrays["reward"])), "error": result.error}
+
+
+def _batches(kind: str, parts: list[dict[str, np.ndarray]]
+             ) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray | None]:
+    """(the network inputs of sample indices, the teacher's labels or None) of the rollout
+    files' arrays: DRL-VO features rebuilt from their compact storage, A1 observations as
+    recorded."""
+    if kind in A1_KINDS:
+        obs = np.concatenate([p["obs"] for p in parts])
+        return (lambda idx: obs[idx]), None
+    ds = DemoSet.merge(parts)
+    return (lambda idx: ds.batch(idx)[0]), ds.action
+
+
+def _new_actor(kind: str, init: Path | None, cfg: PPOConfig) -> tuple[Any, Any]:
+    """(the policy PPO starts from, its observation configuration): the weight file ``init``
+    for DRL-VO and DRL, a seeded fresh A1 network for the A1 kinds (``init`` None)."""
+    import torch
+
+    if kind in A1_KINDS:
+        from navkit.learning.a1_networks import A1Network
+
+        if init is not None:
+            raise ValueError(f"{kind} trains from scratch; got init={init}")
+        torch.manual_seed(cfg.seed)
+        return A1Network(kind, critic=True, log_std_init=cfg.log_std_init), \
+            A1ObservationConfig()
+    from navkit.learning.networks import ActorCritic
+    from navkit.learning.policies import load_policy
+
+    if init is None:
+        raise ValueError(f"{kind} starts from a weight file (the DAgger policy)")
+    start, _, info = load_policy(init, check_manifest=False)
+    actor = ActorCritic(info["network"], critic=True)
+    actor.load_state_dict(start.state_dict(), strict=False)
+    with torch.no_grad():
+        actor.log_std.fill_(cfg.log_std_init)
+    return actor, FeatureConfig()
 
 
 def _gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, gamma: float,
@@ -202,37 +334,31 @@ def _gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, gamma: floa
     return adv, adv + values
 
 
-def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
+def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = None,
               progress: Progress = no_progress, init_score: dict[str, Any] | None = None
               ) -> dict[str, Any]:
-    """PPO for ``kind`` (``drlvo`` with r_d, ``drl`` without) from the weight file ``init``;
-    writes ``out/<kind>``: ``best.pt``, ``log.jsonl``, ``state.json``, ``summary.json``."""
+    """PPO for ``kind`` (``drlvo`` with r_d, ``drl`` without, from the weight file ``init``;
+    ``a1-rd`` / ``a1-rc`` from scratch, ``init`` None); writes ``out/<kind>``: ``best.pt``,
+    ``log.jsonl``, ``state.json``, ``summary.json``."""
     import torch
 
-    from navkit.learning.networks import ActorCritic
-    from navkit.learning.policies import load_policy, save_policy
+    from navkit.learning.policies import save_policy
 
-    if kind not in ("drlvo", "drl"):
-        raise ValueError(f"PPO stage must be 'drlvo' or 'drl', got {kind!r}")
+    if kind not in PPO_KINDS:
+        raise ValueError(f"PPO stage must be one of {', '.join(PPO_KINDS)}, got {kind!r}")
     cfg = cfg or PPOConfig()
     torch.set_num_threads(cfg.threads)
     stage = out / kind
     stage.mkdir(parents=True, exist_ok=True)
     state_path = stage / "state.json"
-    feats = FeatureConfig()
-    start, _, info = load_policy(init, check_manifest=False)
-    network = info["network"]
-    actor = ActorCritic(network, critic=True)
+    actor, feats = _new_actor(kind, init, cfg)
     if state_path.exists():
         state = json.loads(state_path.read_text())
         actor.load_state_dict(load_state(stage / "actor.pt"))
     else:
-        actor.load_state_dict(start.state_dict(), strict=False)
-        with torch.no_grad():
-            actor.log_std.fill_(cfg.log_std_init)
         state = {"iteration": 0, "steps": 0, "wall_s": 0.0, "best": None, "scores": [],
-                 "init": str(init)}
-    head = list(actor.vf.parameters()) + list(actor.value.parameters())
+                 "init": str(init) if init is not None else "scratch"}
+    head = actor.critic_parameters()
     head_ids = {id(p) for p in head}
     opt_pi = torch.optim.Adam([p for p in actor.parameters() if id(p) not in head_ids],
                               lr=cfg.lr)
@@ -273,10 +399,9 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
             (stage / (name + ".tmp")).replace(stage / name)
         state_path.write_text(json.dumps(state, indent=1))
 
-    if state["best"] is None:
+    if state["best"] is None and init is not None:  # the start is a policy worth keeping
         select()
         save()
-    heading = kind == "drlvo"
     pool = None
     if cfg.workers > 1:
         import multiprocessing as mp
@@ -289,33 +414,35 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
         tic = time.perf_counter()
         actor.eval()
         save_policy(actor, current, kind, feats, {"ppo_steps": state["steps"]})
-        first = ROLLOUT_TRIAL0 + it * cfg.trials_per_iter + (0 if heading else 500_000)
+        first = ROLLOUT_TRIAL0 + it * cfg.trials_per_iter + ROLLOUT_OFFSETS[kind]
         specs = training_trials(cfg.trials_per_iter, first, cfg.legs_per_trial)
         roll_dir = stage / "rollouts"
         roll_dir.mkdir(exist_ok=True)
-        jobs = [(str(current), s, heading, str(roll_dir / f"{s.seed}.npz")) for s in specs]
+        jobs = [(str(current), s, kind, str(roll_dir / f"{s.seed}.npz")) for s in specs]
         results = pool.map(_rollout, jobs) if pool is not None else [_rollout(j) for j in jobs]
         results.sort(key=lambda r: r["seed"])
         rollout_s = time.perf_counter() - tic
         files = [r["file"] for r in results]
         parts = [dict(np.load(f)) for f in files]
-        ds = DemoSet.merge(parts)
+        batch, labels = _batches(kind, parts)
         taken = np.concatenate([p["taken"] for p in parts])
         old_logp = np.concatenate([p["logp"] for p in parts])
         rewards = np.concatenate([p["reward"] for p in parts])
         dones = np.concatenate([p["done"] for p in parts])
+        speeds = np.concatenate([p["v"] for p in parts])
         n = len(rewards)
         tic = time.perf_counter()
         with torch.no_grad():
             values = np.concatenate([
-                actor.act_value(torch.from_numpy(ds.batch(np.arange(k, min(n, k + 1024)))[0]))
+                actor.act_value(torch.from_numpy(batch(np.arange(k, min(n, k + 1024)))))
                 [1].numpy() for k in range(0, n, 1024)])
         adv, ret = _gae(rewards, values, dones, cfg.gamma, cfg.gae_lambda)
         frac = min(1.0, state["steps"] / max(1, cfg.total_steps))
-        bc = cfg.bc_coef * (cfg.bc_final / cfg.bc_coef) ** frac
+        bc = cfg.bc_coef * (cfg.bc_final / cfg.bc_coef) ** frac if cfg.bc_coef > 0 else 0.0
         train_actor = it >= cfg.critic_warmup_iters
-        stats = _update(actor, opt_pi, opt_vf, ds, taken, old_logp, adv, ret, cfg, bc,
-                        train_actor, np.random.default_rng([cfg.seed, it]))
+        stats = _update(actor, opt_pi, opt_vf, batch, labels if bc > 0 else None, taken,
+                        old_logp, adv, ret, cfg, bc, train_actor,
+                        np.random.default_rng([cfg.seed, it]))
         update_s = time.perf_counter() - tic
         outcomes = [o for r in results for o in r["legs"]]
         rec = {"event": "iteration", "iteration": it, "steps": state["steps"] + n,
@@ -328,7 +455,7 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
                "collision": float(np.mean([o == "collision" for o in outcomes])) if outcomes
                else None,
                "return_per_leg": float(rewards.sum() / max(1, int(dones.sum()))),
-               "speed_mps": float(np.mean((taken[:, 0].clip(-1, 1) + 1) * 0.25)),
+               "speed_mps": float(np.mean(speeds)) if n else None,
                "bc_coef": bc, "actor_trained": train_actor, **stats}
         append_log(stage / "log.jsonl", rec)
         state["iteration"] = it + 1
@@ -352,12 +479,14 @@ def train_ppo(out: Path, kind: str, init: Path, cfg: PPOConfig | None = None,
     return summary
 
 
-def _update(actor: Any, opt_pi: Any, opt_vf: Any, ds: DemoSet, taken: np.ndarray,
-            old_logp: np.ndarray, adv: np.ndarray, ret: np.ndarray, cfg: PPOConfig, bc: float,
-            train_actor: bool, rng: np.random.Generator) -> dict[str, float]:
-    """The PPO epochs over one rollout: clipped surrogate + imitation term for the actor,
-    value regression for the critic head on the detached features; the actor's epochs stop
-    early past ``target_kl``."""
+def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], np.ndarray],
+            labels: np.ndarray | None, taken: np.ndarray, old_logp: np.ndarray,
+            adv: np.ndarray, ret: np.ndarray, cfg: PPOConfig, bc: float, train_actor: bool,
+            rng: np.random.Generator) -> dict[str, float]:
+    """The PPO epochs over one rollout: clipped surrogate (+ the imitation term toward
+    ``labels``, + the entropy bonus) for the actor, value regression for the critic (the
+    policy's :meth:`critic_value`: a head on the detached features for DRL-VO, its own
+    network for A1); the actor's epochs stop early past ``target_kl``."""
     import torch
 
     actor.train()
@@ -366,17 +495,17 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, ds: DemoSet, taken: np.ndarray
     lp_t = torch.from_numpy(old_logp)
     adv_t = torch.from_numpy(((adv - adv.mean()) / (adv.std() + 1e-8)).astype(np.float32))
     ret_t = torch.from_numpy(ret.astype(np.float32))
-    labels = torch.from_numpy(ds.action)
+    labels_t = torch.from_numpy(labels) if labels is not None else None
     kls, clips, vfs, bcs = [], [], [], []
     stop = False
     for _ in range(cfg.n_epochs):
         perm = rng.permutation(n)
         for k in range(0, n, cfg.batch_size):
             idx = perm[k:k + cfg.batch_size]
-            x = torch.from_numpy(ds.batch(idx)[0])
+            x = torch.from_numpy(batch(idx))
             it = torch.from_numpy(idx)
             feats = actor.features(x)
-            value = actor.value(actor.vf(feats.detach())).squeeze(-1)
+            value = actor.critic_value(x, feats)
             vf_loss = ((value - ret_t[it]) ** 2).mean()
             opt_vf.zero_grad()
             (cfg.vf_coef * vf_loss).backward()
@@ -384,16 +513,19 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, ds: DemoSet, taken: np.ndarray
             vfs.append(vf_loss.item())
             if not train_actor or stop:
                 continue
-            mean = actor.action(actor.pi(feats))
-            log_std = actor.log_std
-            logp = (-0.5 * ((a_t[it] - mean) / log_std.exp()) ** 2 - log_std
-                    - 0.5 * math.log(2 * math.pi)).sum(-1)
+            out = actor.policy_head(feats)
+            logp, entropy = actor.log_prob(out, a_t[it])
             ratio = (logp - lp_t[it]).exp()
             a = adv_t[it]
             pg = -torch.min(ratio * a, ratio.clamp(1 - cfg.clip_range,
                                                    1 + cfg.clip_range) * a).mean()
-            bc_loss = ((mean - labels[it]) ** 2).sum(-1).mean()
-            loss = pg + bc * bc_loss
+            loss = pg
+            if labels_t is not None:
+                bc_loss = ((out - labels_t[it]) ** 2).sum(-1).mean()
+                loss = pg + bc * bc_loss
+                bcs.append(bc_loss.item())
+            if cfg.ent_coef > 0:
+                loss = loss - cfg.ent_coef * entropy.mean()
             opt_pi.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(opt_pi.param_groups[0]["params"], cfg.max_grad_norm)
@@ -402,7 +534,6 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, ds: DemoSet, taken: np.ndarray
                 kl = float(((ratio - 1) - (logp - lp_t[it])).mean())
             kls.append(kl)
             clips.append(float(((ratio - 1).abs() > cfg.clip_range).float().mean()))
-            bcs.append(bc_loss.item())
             if kl > cfg.target_kl:
                 stop = True
     return {"approx_kl": float(np.mean(kls)) if kls else 0.0,
@@ -413,4 +544,5 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, ds: DemoSet, taken: np.ndarray
 
 
 
-__all__ = ["PPOConfig", "RolloutPlanner", "train_ppo"]
+__all__ = ["A1RolloutPlanner", "PPOConfig", "PPO_KINDS", "ROLLOUT_OFFSETS", "RolloutPlanner",
+           "train_ppo"]
