@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from navkit.cli.main import app
 from navkit.scenario import ScenarioError, load_scenario, parse_scenario
 from navkit.sim.engine import Simulation
-from navkit.world.catalog import builtin_world_names, load_world
+from navkit.world.catalog import builtin_world_names, builtin_world_path
 from navkit.world.checks import semantic_problems
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "docs" / "examples" / "flow_world.yaml"
@@ -80,7 +80,7 @@ def test_invalid_flow_keys_are_one_line_each(group, line):
 def test_worlds_without_the_new_keys_dump_as_before():
     """The canonical JSON (the run ids hash it) has no walk or flow key unless used."""
     for name in builtin_world_names():
-        js = load_world(name).model_dump_json()
+        js = load_scenario(builtin_world_path(name)).model_dump_json()
         assert '"walk"' not in js and '"flow"' not in js, name
     sc = load_scenario(EXAMPLE)
     again = parse_scenario(json.loads(sc.model_dump_json()))
@@ -110,6 +110,7 @@ def _arrival_times(flow, seconds, dt=0.1, seed=0):
     return np.array(times), most
 
 
+@pytest.mark.slow
 def test_poisson_arrivals_come_at_the_rate_with_exponential_gaps():
     times, most = _arrival_times({"rate": 1.0}, 1000.0)
     # 1000 expected, standard deviation 32: a rate 15 % off (850 or 1150) falls outside
@@ -224,7 +225,7 @@ def test_a_seed_fixes_the_flows():
     a, b, c = run(5), run(5), run(6)
     assert all(np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1])
                for x, y in zip(a, b, strict=True))
-    assert a[-1][0].max() > 29  # pedestrians entered
+    assert a[-1][0].max() >= sc.crowd.size  # pedestrians entered under new ids
     assert not all(np.array_equal(x[0], y[0]) and np.array_equal(x[1], y[1])
                    for x, y in zip(a, c, strict=True))
 
@@ -274,6 +275,7 @@ def test_validation_of_one_way_routes_sources_sinks_and_rates():
         "weight or crowd.size, or lower the rate"]
 
 
+@pytest.mark.slow
 def test_the_example_world_validates_draws_and_runs_an_episode(tmp_path):
     runner = CliRunner()
     res = runner.invoke(app, ["validate", str(EXAMPLE)])

@@ -16,10 +16,10 @@ robot:
   start: [3, 4, 0]
 goals: [[21, 3.5], [12, 7], [3, 5.5], [16, 1.5], [8, 6.5], [21, 5]]
 crowd:
-  size: 30
+  size: 26
   groups:
     - name: eastbound
-      weight: 10
+      weight: 14
       walk: one_way
       routes:
         - [[1, 2.5], [11, 2.5], [23, 3]]
@@ -29,12 +29,12 @@ crowd:
         source: {rect: [0.5, 1.5, 1.5, 7]}  # they enter anywhere across the west end
         sink: {rect: [22.5, 1, 23.5, 7]}    # and leave at the east end
     - name: westbound
-      weight: 6
+      weight: 8
       walk: one_way
       group_size: [1, 2]
       routes:
         - [[23, 5], [12, 6.5], [1, 5]]
-      flow: {arrivals: keep}  # its 6 of the 30 always walking: one enters as one leaves
+      flow: {arrivals: keep}  # its 8 of the 26 always walking: one enters as one leaves
     - name: kiosk
       weight: 4
       walk: back_and_forth
