@@ -55,7 +55,8 @@ def bench_sim(scenario: Scenario, peds: list[int], steps: int = 2000, warmup: in
         elapsed = time.perf_counter() - t0
         # baseline: the same scene scanned once by plain numpy, timed over repeats
         circles = np.concatenate([sim.static_map.circles,
-                                  np.c_[snap.ped_positions, np.full(n, snap.ped_radius)]])
+                                  np.c_[snap.ped_positions,
+                                        np.full(len(snap.ped_positions), snap.ped_radius)]])
         x, y, th = snap.robot_pose
         angles = th + snap.scan_angle_min + snap.scan_angle_increment * np.arange(len(snap.scan))
         reps = 50
