@@ -152,8 +152,9 @@ def scan_sectors(ranges: np.ndarray, angle_min: float, angle_increment: float,
         return out
     order, (ids, starts) = _sector_layout(r.size, angle_min, angle_increment, cfg.sectors)
     r = np.where(np.isfinite(r), r, cfg.range_cap)
-    out[ids] = np.minimum.reduceat(np.clip(r[order], 0.0, cfg.range_cap), starts)
-    return out / cfg.range_cap
+    out[ids] = np.minimum.reduceat(np.clip(r[order], 0.0, cfg.range_cap), starts) \
+        / cfg.range_cap
+    return out
 
 
 def path_waypoints(path: np.ndarray, goal: np.ndarray, cfg: A1ObservationConfig
