@@ -8,13 +8,16 @@ Rows (printed, never asserted; measured in one run on this machine):
   ``precision="bfloat16"``: :func:`~navkit.learning.networks.for_inference`, bfloat16 weights
   traced and frozen with TorchScript, AMX / AVX512-BF16 kernels where the CPU has them);
 - the full planner decision (features from an Observation + compact network), one thread;
+- a decision of each A1 planner (``a1-rd``, ``a1-rc``: the A1 observation + the 1-D CNN), one
+  thread, target 1 ms;
 - training-environment steps per second (protocol legs with MHT, DRL-VO observation and
   reward included, a random policy): one process, and ``workers`` processes in a
   SubprocVecEnv (all cores).
 
 ``navkit bench train`` (:func:`bench_train`) measures the training stages themselves: the
 labelled collection and the fit of the imitation stages, and PPO iterations with their
-updates (environment steps per second over rollout + update, ms per sample of an update).
+updates (environment steps per second over rollout + update, ms per sample of an update) for
+DRL-VO and for each A1 baseline (from scratch, decisions at 10 Hz).
 
 Each row carries the target of issue 6 and, as a baseline measured in the same run, a plain
 numpy matrix product of the same FLOP count as the network (``vs_numpy_matmul``: how many
@@ -129,6 +132,38 @@ def bench_planner_decision(repeats: int = 50) -> dict[str, Any]:
             "ms": round(s * 1e3, 3), "target_ms": 3.0, "meets_target": bool(s * 1e3 <= 3.0)}
 
 
+def bench_a1_decision(kind: str, repeats: int = 50) -> dict[str, Any]:
+    """One decision of the shipped ``a1-rd`` / ``a1-rc`` planner (the A1 observation of a
+    protocol leg's Observation + the network), one thread, batch 1; every call a decision
+    (the observation's time moves on by 0.1 s, so the planner does not hold its command)."""
+    import dataclasses
+
+    import torch
+
+    from navkit.learning.a1_env import A1Env
+    from navkit.planners.base import get_planner
+
+    old = torch.get_num_threads()
+    env = A1Env(kind=kind)
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(env.action_space.sample())
+    obs = env.observation_
+    try:
+        planner = get_planner(kind)()
+        planner.reset(env.spec_, env.trial_.goals[env.leg_], seed=0)
+    except Exception as exc:  # no shipped weights
+        torch.set_num_threads(old)
+        return {"what": f"{kind} planner decision", "error": str(exc)}
+    seq = iter([dataclasses.replace(obs, time=obs.time + 0.1 * (k + 1))
+                for k in range(repeats + 3)])
+    s = _time(lambda: planner.act(next(seq)), repeats)
+    torch.set_num_threads(old)
+    return {"what": f"{kind} planner decision (A1 observation + network)", "threads": 1,
+            "batch": 1, "ms": round(s * 1e3, 3), "target_ms": 1.0,
+            "meets_target": bool(s * 1e3 <= 1.0)}
+
+
 def bench_env(steps: int = 2000, workers: int = 1, peds: int = 34) -> dict[str, Any]:
     from navkit.learning.env import DRLVOEnv, make_env
 
@@ -168,13 +203,15 @@ def bench_learned(repeats: int = 50, env_steps: int = 2000, workers: int = 2) ->
     rows = [bench_inference("cpu", 1, repeats), bench_inference("compact", 1, repeats),
             bench_inference("paper", 2, slow),
             bench_inference("paper", 2, slow, "bfloat16"),
-            bench_planner_decision(repeats), bench_env(env_steps, 1)]
+            bench_planner_decision(repeats), bench_a1_decision("a1-rd", repeats),
+            bench_a1_decision("a1-rc", repeats), bench_env(env_steps, 1)]
     if workers > 1:
         rows.append(bench_env(env_steps, workers))
     return rows
 
 
-__all__ = ["bench_env", "bench_inference", "bench_learned", "bench_planner_decision"]
+__all__ = ["bench_a1_decision", "bench_env", "bench_inference", "bench_learned",
+           "bench_planner_decision", "bench_train"]
 
 
 def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
@@ -183,8 +220,10 @@ def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
     import tempfile
     from pathlib import Path
 
+    from navkit.learning.a1 import A1_KINDS
     from navkit.learning.imitation import FitConfig, collect, fit_policy, shard_files
     from navkit.learning.imitation import training_trials as trials
+    from navkit.learning.pipeline import A1_PPO
     from navkit.learning.policies import DRLVOPlanner
     from navkit.learning.ppo import PPOConfig, train_ppo
 
@@ -214,13 +253,27 @@ def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
                         critic_warmup_iters=0, select_trials=1, select_goals=1)
         train_ppo(root, "drlvo", weights, cfg, init_score={"success": 0.0,
                                                            "collision_static": 1.0})
-        lines = (root / "drlvo" / "log.jsonl").read_text().splitlines()
-        log = [r for r in map(json.loads, lines) if r["event"] == "iteration"]
-        last = log[-1]  # the first iteration also pays for starting the worker pool
-        rows.append({"stage": "ppo iteration (rollout + update)", "workers": workers,
-                     "env_steps": last["steps"] - (log[-2]["steps"] if len(log) > 1 else 0),
-                     "env_steps_per_s": round(last["env_steps_per_s"], 1),
-                     "update_ms_per_sample": round(last["update_ms_per_sample"], 3),
-                     "target_env_steps_per_s": 300.0,
-                     "meets_target": bool(last["env_steps_per_s"] >= 300.0)})
+        rows.append(_ppo_row(root / "drlvo", "ppo iteration (rollout + update)", workers))
+        for kind in A1_KINDS:
+            a1 = PPOConfig(**{**A1_PPO, "total_steps": cfg.total_steps,
+                              "legs_per_trial": legs, "trials_per_iter": workers,
+                              "workers": workers, "select_every": 10**6, "select_trials": 1,
+                              "select_goals": 1})
+            train_ppo(root, kind, None, a1)
+            rows.append(_ppo_row(root / kind, f"{kind} ppo iteration (rollout at 10 Hz + "
+                                 "update, from scratch)", workers))
     return rows
+
+
+def _ppo_row(stage: Any, name: str, workers: int) -> dict[str, Any]:
+    """The last PPO iteration of a stage's log (the first also pays for starting the worker
+    pool) as a row of ``navkit bench train``."""
+    lines = (stage / "log.jsonl").read_text().splitlines()
+    log = [r for r in map(json.loads, lines) if r["event"] == "iteration"]
+    last = log[-1]
+    return {"stage": name, "workers": workers,
+            "env_steps": last["steps"] - (log[-2]["steps"] if len(log) > 1 else 0),
+            "env_steps_per_s": round(last["env_steps_per_s"], 1),
+            "update_ms_per_sample": round(last["update_ms_per_sample"], 3),
+            "target_env_steps_per_s": 300.0,
+            "meets_target": bool(last["env_steps_per_s"] >= 300.0)}
