@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ast
 import os
+import re
 import shutil
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,10 @@ SOURCES = {"navkit": "navkit", "navkit.cli": "cli"}
 API_SRC = ROOT / "build" / "docs" / "api-src"
 #: the folder of the generated pages inside the site
 PREFIX = "reference"
+#: a Sphinx role (``:class:`~a.b.C```), its target's name in group 1
+_ROLE = re.compile(r":(?:py:)?[a-z]+:`~?\.?([^`]+)`")
+#: a code span, or ``]`` + one whitespace + ``[`` (as in tools/griffe_docstrings.py)
+_CODE_OR_PAIR = re.compile(r"(`+).*?\1|\](\s)\[", re.S)
 
 
 def package_files(root: Path = ROOT) -> list[tuple[str, Path]]:
@@ -64,9 +69,11 @@ def page_path(module: str) -> str:
 
 
 def _summary(source: Path) -> str:
-    """The first line of a module's docstring (empty when it has none)."""
+    """The first paragraph of a module's docstring (empty when it has none) as Markdown:
+    Sphinx roles as code, a unit's brackets after a bracketed value escaped."""
     doc = ast.get_docstring(ast.parse(source.read_text(encoding="utf-8"))) or ""
-    return doc.strip().split("\n\n")[0].replace("\n", " ")
+    text = _ROLE.sub(lambda m: f"`{m[1]}`", doc.strip().split("\n\n")[0].replace("\n", " "))
+    return _CODE_OR_PAIR.sub(lambda m: m[0] if m[1] else f"]{m[2]}\\[", text)
 
 
 def index_text(modules: list[tuple[str, Path]]) -> str:
