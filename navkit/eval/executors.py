@@ -1,6 +1,6 @@
 """Executors: where trials run. In this process, in local worker processes, or on Dask.
 
-The unit of work is a trial (:class:`~navkit.eval.protocol.TrialTask`): its legs share one
+The unit of work is a trial (:class:`~navkit.eval.task.TrialTask`): its legs share one
 crowd run, so they cannot be split. A trial's numbers depend only on its task, never on the
 process that ran it, so every executor gives the same results, bit for bit (wall-clock
 decision times aside).
@@ -29,7 +29,9 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
-from navkit.eval.protocol import LegResult, TrialResult, TrialTask, run_trial
+from navkit.eval.outcomes import LegResult, TrialResult
+from navkit.eval.protocol import run_trial
+from navkit.eval.task import TrialTask
 
 
 @dataclass

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -122,6 +123,30 @@ def clearance_and_ttc(rx: float, ry: float, rvx: float, rvy: float, peds: np.nda
     return best_d - rr, best_t
 
 
+def append_step(log: dict[str, list[float]], snap: Any, v_cmd: float, w_cmd: float,
+                decision_ms: float, robot_radius: float, ttc_horizon_s: float) -> None:
+    """Append one row of :data:`STEP_COLUMNS` to the step ``log`` from a simulation snapshot:
+    the command (v_cmd [m/s], w_cmd [rad/s]) applied during the step that ended there (NaN
+    in row 0) and the decision time [ms] of a decision taken at its start (NaN otherwise)."""
+    pose = snap.robot_pose
+    v = float(snap.robot_twist[0])
+    th = float(pose[2])
+    log["t"].append(snap.time)
+    log["x"].append(float(pose[0]))
+    log["y"].append(float(pose[1]))
+    log["theta"].append(th)
+    log["v"].append(v)
+    log["w"].append(float(snap.robot_twist[1]))
+    log["v_cmd"].append(v_cmd)
+    log["w_cmd"].append(w_cmd)
+    clear, ttc = clearance_and_ttc(float(pose[0]), float(pose[1]), v * math.cos(th),
+                                   v * math.sin(th), snap.ped_positions, snap.ped_velocities,
+                                   robot_radius, float(snap.ped_radius), ttc_horizon_s)
+    log["clear"].append(clear)
+    log["ttc"].append(ttc)
+    log["decision_ms"].append(decision_ms)
+
+
 def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
@@ -191,6 +216,6 @@ def deterministic_part(metrics: Mapping[str, object]) -> dict[str, object]:
     return {k: v for k, v in metrics.items() if k not in TIMING_KEYS}
 
 
-__all__ = ["STEP_COLUMNS", "TIMING_KEYS", "body_clearance", "clearance_and_ttc",
+__all__ = ["STEP_COLUMNS", "TIMING_KEYS", "append_step", "body_clearance", "clearance_and_ttc",
            "deterministic_part",
            "leg_metrics", "time_to_collision"]

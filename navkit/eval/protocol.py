@@ -28,218 +28,42 @@ the true static map (the protocol's definition, not the robot's knowledge).
 
 Nothing here depends on wall-clock time unless ``realtime`` is on, so a trial gives the same
 numbers in any process, on any executor.
+
+This module holds the running trial (:class:`Trial`: its setup, restarts and the one leg loop,
+:meth:`Trial.leg_steps`) and :func:`run_trial`; what a trial starts from (task, seeds, planner
+class) is :mod:`navkit.eval.task`, its perception :mod:`navkit.eval.perception`, how a leg
+ends and the results :mod:`navkit.eval.outcomes`.
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 import numbers
-import pkgutil
 import time
 import traceback
 from collections.abc import Callable, Generator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from navkit.contract import Observation, Tracks
 from navkit.eval import interrupts, limits
-from navkit.eval.config import EvalConfig, ProtocolConfig
-from navkit.eval.metrics import STEP_COLUMNS, clearance_and_ttc, leg_metrics
+from navkit.eval.metrics import STEP_COLUMNS, append_step, leg_metrics
+from navkit.eval.outcomes import (
+    LegResult,
+    TrialResult,
+    aborted_leg,
+    aborted_legs,
+    json_number,
+    leg_outcome,
+)
+from navkit.eval.perception import Perception, score_tracking
+from navkit.eval.task import TrialTask, leg_seed, resolve_planner, trial_seed
 from navkit.geometry import path_length
 from navkit.scenario import Scenario
 from navkit.sim.observe import ScanHistory, build_observation
-from navkit.sim.seeding import named_stream
 from navkit.world.pure_pursuit import PurePursuit
-
-OUTCOMES = ("success", "collision", "timeout", "error", "aborted")
-
-
-# --------------------------------------------------------------------------- results
-
-
-@dataclass
-class LegResult:
-    """One leg: its outcome, its metrics (plain JSON data) and its step log (float32 columns).
-
-    ``outcome`` is one of :data:`OUTCOMES`; ``aborted`` marks a leg that never ran to its end
-    because its worker died or the run was interrupted (not counted in aggregates).
-    """
-
-    trial: int
-    leg: int
-    outcome: str
-    metrics: dict[str, Any]
-    log: dict[str, np.ndarray] = field(default_factory=dict)
-    error: str | None = None
-
-    @property
-    def success(self) -> bool:
-        return self.outcome == "success"
-
-
-@dataclass
-class TrialResult:
-    """Every leg of one trial, the trial's wall time [s] and a trial-level error, if any."""
-
-    trial: int
-    legs: list[LegResult]
-    wall_s: float
-    error: str | None = None
-
-
-@dataclass(frozen=True)
-class TrialTask:
-    """The unit of work of the executors: one trial of one configuration.
-
-    ``scenario_json`` carries the world's full content so that a remote worker needs no files.
-    """
-
-    config: EvalConfig
-    scenario_json: str
-    trial: int
-    planner_source: str | None = None  # module:Class, for workers that lack the name
-    limits: limits.WallLimits | None = None  # wall-clock limits (None: the defaults)
-
-    @property
-    def key(self) -> tuple[str, int]:
-        return self.config.run_id, self.trial
-
-
-# --------------------------------------------------------------------------- seeds
-
-
-def trial_seed(seed: int, trial: int) -> np.random.SeedSequence:
-    """The seed sequence of trial ``trial``: the ``trial``-th child of ``SeedSequence(seed)``
-    (what ``SeedSequence(seed).spawn`` would give), built directly so that it depends on
-    nothing but ``(seed, trial)``."""
-    return np.random.SeedSequence(int(seed), spawn_key=(int(trial),))
-
-
-def leg_seed(seq: np.random.SeedSequence, leg: int) -> int:
-    """The planner's seed for leg ``leg`` of the trial with sequence ``seq``."""
-    return int(named_stream(seq, f"planner/leg-{leg}").integers(0, 2**31 - 1))
-
-
-# --------------------------------------------------------------------------- planners
-
-
-_BUILTINS_LOADED = False
-
-
-def load_builtin_planners() -> None:
-    """Import every module of :mod:`navkit.planners` so that the built-ins are registered.
-
-    (The planner registry fills on import; a module that fails to import is skipped here and
-    reported when that planner is asked for.)
-    """
-    global _BUILTINS_LOADED
-    if _BUILTINS_LOADED:
-        return
-    import navkit.planners as pkg
-
-    for info in pkgutil.iter_modules(pkg.__path__):
-        if info.name.startswith("_") or info.name in ("base", "observation", "common"):
-            continue
-        try:
-            importlib.import_module(f"navkit.planners.{info.name}")
-        except Exception:  # noqa: BLE001 - a broken optional planner must not break the rest
-            pass
-    _BUILTINS_LOADED = True
-
-
-def resolve_planner(name: str, source: str | None = None):
-    """The planner class for a name, entry point or ``module:Class``; ``source``
-    (``module:Class``) is the fallback for a name registered only in the parent process (a
-    planner class defined in a user's module and registered by importing it)."""
-    from navkit.planners.base import PlannerNotFoundError, get_planner
-
-    load_builtin_planners()
-    try:
-        return get_planner(name)
-    except PlannerNotFoundError:
-        if source is None or source.startswith("__main__:"):
-            raise
-        return get_planner(source)
-
-
-def planner_source(cls: type) -> str:
-    """``module:Class`` of a planner class."""
-    return f"{cls.__module__}:{cls.__qualname__}"
-
-
-# --------------------------------------------------------------------------- perception
-
-
-def _world_to_odom(points: np.ndarray, vectors: np.ndarray, true_pose: np.ndarray,
-                   odom_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World points and vectors in the odometry frame (the frame in which the robot stands at
-    ``odom_pose`` while truly at ``true_pose``)."""
-    if np.array_equal(true_pose, odom_pose):
-        return points, vectors
-    dth = float(odom_pose[2] - true_pose[2])
-    c, s = math.cos(dth), math.sin(dth)
-    rel = points - true_pose[:2]
-    pts = np.stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]], axis=1)
-    pts += odom_pose[:2]
-    vec = np.stack([c * vectors[:, 0] - s * vectors[:, 1],
-                    s * vectors[:, 0] + c * vectors[:, 1]], axis=1)
-    return pts, vec
-
-
-class Perception:
-    """Camera detector + tracker (``mht``, ``gnn``), or the ground-truth tracker; odometry
-    frame in and out. Between updates :meth:`tracks_at` predicts at constant velocity."""
-
-    def __init__(self, mode: str, static_map: Any, rng: np.random.Generator):
-        from navkit.tracking.base import make_tracker
-
-        self.mode = mode
-        self.tracker = make_tracker(mode)
-        self.truth = bool(getattr(self.tracker, "needs_truth", False))
-        self.detector = None
-        if not self.truth:
-            from navkit.sensors.detector import CameraDetector
-
-            self.detector = CameraDetector()
-        self.static_map = static_map
-        self.rng = rng
-        self.tracks = Tracks.empty()
-        self.time = 0.0
-
-    def reset(self) -> None:
-        self.tracker.reset()
-        if self.detector is not None:
-            self.detector.reset()
-        self.tracks = Tracks.empty()
-
-    def update(self, snap) -> Tracks:
-        from navkit.sensors.detector import Detections
-
-        odom = snap.odom_pose
-        if self.truth:
-            pos, vel = _world_to_odom(snap.ped_positions, snap.ped_velocities,
-                                      snap.robot_pose, odom)
-            self.tracker.set_truth(snap.ped_ids, pos, vel)
-            det = Detections.empty(snap.time, sensor_pose=odom)
-        else:
-            det = self.detector.detect(snap.robot_pose, snap.ped_positions, snap.ped_radius,
-                                       self.static_map, self.rng, time=snap.time,
-                                       odom_pose=odom, ped_ids=snap.ped_ids)
-        self.tracks = self.tracker.update(det, snap.time)
-        self.time = snap.time
-        return self.tracks
-
-    def tracks_at(self, t: float) -> Tracks:
-        dt = t - self.time
-        tr = self.tracks
-        if dt <= 0.0 or len(tr) == 0:
-            return tr
-        return Tracks(tr.ids, tr.positions + tr.velocities * dt, tr.velocities,
-                      tr.covariances, tr.ages + dt)
-
 
 # --------------------------------------------------------------------------- the loop
 
@@ -274,15 +98,6 @@ def _error_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {msg[0] if msg else ''}{where}"
 
 
-def _json_number(x: Any) -> Any:
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    return x
-
-
 @dataclass(frozen=True)
 class Decision:
     """What a leg's driver sends back for an Observation: the planner's ``command``
@@ -291,21 +106,6 @@ class Decision:
     command: Any = None
     seconds: float = 0.0
     error: str | None = None
-
-
-def leg_outcome(proto: ProtocolConfig, collided: bool, goal_distance_m: float,
-                tolerance_m: float, elapsed_s: float, timeout_s: float) -> str | None:
-    """The outcome of a leg after a step, or None while it goes on (the definitions of
-    :class:`~navkit.eval.config.ProtocolConfig`): a counted contact ends it as a collision
-    (with ``on_collision = "end"``); reaching the goal is a success unless a contact came
-    first; the timeout ends it as a timeout, or as a collision after a contact."""
-    if collided and proto.on_collision == "end":
-        return "collision"
-    if goal_distance_m <= tolerance_m:
-        return "collision" if collided else "success"
-    if elapsed_s >= timeout_s - 1e-9:
-        return "collision" if collided else "timeout"
-    return None
 
 
 class Trial:
@@ -446,27 +246,6 @@ class Trial:
         self.perception.reset()
         self.perception.update(self.snap)
 
-    def _row(self, log: dict[str, list[float]], snap, v_cmd: float, w_cmd: float,
-             dec_ms: float) -> None:
-        pose = snap.robot_pose
-        v = float(snap.robot_twist[0])
-        th = float(pose[2])
-        log["t"].append(snap.time)
-        log["x"].append(float(pose[0]))
-        log["y"].append(float(pose[1]))
-        log["theta"].append(th)
-        log["v"].append(v)
-        log["w"].append(float(snap.robot_twist[1]))
-        log["v_cmd"].append(v_cmd)
-        log["w_cmd"].append(w_cmd)
-        clear, ttc = clearance_and_ttc(float(pose[0]), float(pose[1]), v * math.cos(th),
-                                       v * math.sin(th), snap.ped_positions,
-                                       snap.ped_velocities, self.spec.radius,
-                                       float(snap.ped_radius), self.proto.ttc_horizon_s)
-        log["clear"].append(clear)
-        log["ttc"].append(ttc)
-        log["decision_ms"].append(dec_ms)
-
     # -- one leg ---------------------------------------------------------------------------
 
     def run_leg(self, planner: Any, leg: int, restarted: bool) -> LegResult:
@@ -510,7 +289,8 @@ class Trial:
         timeout_s = proto.timeout_min_s + proto.timeout_factor * global_len / self.spec.v_max
         pursuit = PurePursuit(path, proto.lookahead_m)
         log: dict[str, list[float]] = {c: [] for c in STEP_COLUMNS}
-        self._row(log, snap, math.nan, math.nan, math.nan)
+        append_step(log, snap, math.nan, math.nan, math.nan, self.spec.radius,
+                    proto.ttc_horizon_s)
         t0 = snap.time
         meta: dict[str, Any] = {
             "goal_index": goal_index, "goal_x": float(goal[0]), "goal_y": float(goal[1]),
@@ -604,8 +384,9 @@ class Trial:
             if snap.step % self.perc_every == 0:
                 tracks = self.perception.update(snap)
                 if tracking is not None and snap.step % self.track_every == 0:
-                    self._score_tracking(tracking, snap, tracks)
-            self._row(log, snap, v_apply, w_apply, dec_ms)
+                    score_tracking(tracking, snap, tracks, proto.track_eval_range_m)
+            append_step(log, snap, v_apply, w_apply, dec_ms, self.spec.radius,
+                        proto.ttc_horizon_s)
             for ev in snap.collisions:
                 if ev.kind in self.counted:
                     if ev.kind == "pedestrian":
@@ -642,37 +423,8 @@ class Trial:
                 "track_id_switches": s["id_switches"], "track_ospa_m": s["ospa"],
                 "track_velocity_rmse_mps": s["velocity_rmse"], "track_gt_count": s["gt_count"],
             })
-        metrics = {key: _json_number(v) for key, v in metrics.items()}
+        metrics = {key: json_number(v) for key, v in metrics.items()}
         return LegResult(self.task.trial, leg, str(outcome), metrics, arrays, error)
-
-    def _score_tracking(self, tracking: Any, snap, tracks: Tracks) -> None:
-        pos, vel = _world_to_odom(snap.ped_positions, snap.ped_velocities, snap.robot_pose,
-                                  snap.odom_pose)
-        o = snap.odom_pose[:2]
-        rng = self.proto.track_eval_range_m
-        near = np.hypot(pos[:, 0] - o[0], pos[:, 1] - o[1]) <= rng
-        if len(tracks):
-            tnear = np.hypot(tracks.positions[:, 0] - o[0], tracks.positions[:, 1] - o[1]) <= rng
-            tids, tpos, tvel = tracks.ids[tnear], tracks.positions[tnear], \
-                tracks.velocities[tnear]
-        else:
-            tids, tpos, tvel = np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros((0, 2))
-        tracking.update(snap.ped_ids[near], pos[near], vel[near], tids, tpos, tvel)
-
-
-def _aborted_leg(trial: int, leg: int, goals: np.ndarray, error: str) -> LegResult:
-    g = goals[leg % len(goals)]
-    metrics = {"goal_index": leg % len(goals), "goal_x": float(g[0]), "goal_y": float(g[1]),
-               "outcome": "aborted", "success": False, "error": error}
-    return LegResult(trial, leg, "aborted", metrics, {}, error)
-
-
-def aborted_legs(task: TrialTask, done: set[int], error: str) -> list[LegResult]:
-    """Placeholder results for the legs of ``task`` not in ``done``, marked ``aborted``."""
-    goals = np.asarray(Scenario.model_validate_json(task.scenario_json).goals, dtype=float)
-    return [_aborted_leg(task.trial, k, goals, error) for k in range(task.config.goals)
-            if k not in done]
-
 
 def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None,
               observer: Observer | None = None, stop_after_leg: int | None = None,
@@ -705,7 +457,7 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
         last = cfg.goals - 1 if stop_after_leg is None else min(stop_after_leg, cfg.goals - 1)
         for leg in range(last + 1):
             if construct_error is not None:
-                res = _aborted_leg(task.trial, leg, trial.goals, construct_error)
+                res = aborted_leg(task.trial, leg, trial.goals, construct_error)
                 res.outcome = "error"
                 res.metrics["outcome"] = "error"
             else:
@@ -733,6 +485,4 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
     return TrialResult(task.trial, legs, time.perf_counter() - tic, None)
 
 
-__all__ = ["Decision", "LegResult", "OUTCOMES", "Perception", "StepView", "Trial",
-           "TrialResult", "TrialTask", "aborted_legs", "leg_outcome", "leg_seed",
-           "load_builtin_planners", "resolve_planner", "run_trial", "trial_seed"]
+__all__ = ["Decision", "Observer", "StepView", "Trial", "run_trial"]

@@ -24,8 +24,9 @@ import numpy as np
 from navkit.eval.aggregate import aggregate
 from navkit.eval.config import PERCEPTION_MODES, EvalConfig, ProtocolConfig, scenario_digest
 from navkit.eval.executors import Event
-from navkit.eval.protocol import TrialTask, aborted_legs, planner_source, resolve_planner
+from navkit.eval.outcomes import aborted_legs
 from navkit.eval.store import Store, navkit_version
+from navkit.eval.task import TrialTask, planner_source, resolve_planner
 from navkit.scenario import MAX_PEDS, MAX_SEED
 
 #: Decision rates of planners whose published configuration fixes one, used when neither the

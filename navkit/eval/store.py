@@ -301,7 +301,7 @@ class Store:
         return run_id
 
     def write_leg(self, run_id: str, leg: Any) -> bool:
-        """Store one :class:`~navkit.eval.protocol.LegResult` (replacing an earlier copy).
+        """Store one :class:`~navkit.eval.outcomes.LegResult` (replacing an earlier copy).
 
         Returns False when an earlier copy existed whose deterministic metrics differ (a
         resumed trial recomputed this leg differently: not reproducible).

@@ -1,4 +1,4 @@
-"""The DRL-VO observation, built from a navkit :class:`~navkit.planners.observation.Observation`.
+"""The DRL-VO observation, built from a navkit :class:`~navkit.contract.Observation`.
 
 After Xie & Dames, "DRL-VO: Learning to Navigate Through Crowded Dynamic Scenes Using Velocity
 Obstacles", IEEE T-RO 2023, Sec. IV-A. Everything is in the robot frame (x forward, y left).
@@ -19,7 +19,10 @@ Three parts, each scaled to [-1, 1]:
   edges x = 20 or y = -10 fall in the last row / column). A tracked pedestrian's cell holds its
   velocity (robot frame) divided by ``velocity_scale`` = 2 m/s, clipped to [-1, 1].
 - **sub-goal** (2,): the pure-pursuit point of the global path (``Observation.subgoal``, 2 m
-  lookahead) divided by ``lookahead``, clipped to [-1, 1].
+  lookahead) divided by ``lookahead``, clipped to [-1, 1]. With ``subgoal="visible"`` (the
+  default since session 5; files trained before read as ``"pursuit"``) it is first pulled
+  back along the path to the farthest point the robot's disc can reach in a straight line
+  (:func:`visible_subgoal`).
 
 Documented choices where the original implementation (its ROS nodes) differs or is silent:
 
@@ -30,6 +33,12 @@ Documented choices where the original implementation (its ROS nodes) differs or 
 - *Two pedestrians in one cell.* The original overwrote the cell with whichever came last.
   navkit's default ``overlap="nearest"`` keeps the pedestrian nearest the robot (the one that
   matters for avoidance); ``overlap="last"`` reproduces the original (the last track wins).
+- *Sub-goal around corners.* The original takes the pursuit point of move_base's global path.
+  Behind a door post the 2 m pursuit point of navkit's path lies around the corner, and the
+  straight line to it crosses the post: a policy that heads for it hits the wall beside the
+  door. ``subgoal="visible"`` keeps the pursuit point when the segment to it is free for the
+  robot's disc and otherwise takes the last path point before it whose segment is
+  (docs/learning.md gives the measured effect); ``"pursuit"`` is the paper's.
 - *Short history.* At the start of an episode, fewer than 10 scans are padded with the oldest
   scan (as if the robot had stood still), as :class:`navkit.sim.observe.ScanHistory` does.
 
@@ -81,6 +90,9 @@ class FeatureConfig:
     """which pedestrian a shared grid cell holds"""
     lookahead: float = 2.0
     """the sub-goal is divided by this [m] (BARN: 1 m)"""
+    subgoal: Literal["pursuit", "visible"] = "visible"
+    """``pursuit``: the path's pure-pursuit point as given; ``visible``: pulled back along the
+    path until the straight segment to it is free for the robot (:func:`visible_subgoal`)"""
 
     def __post_init__(self) -> None:
         if self.n_scans < 1 or self.sectors < 1 or self.grid_cells < 1:
@@ -94,6 +106,8 @@ class FeatureConfig:
             raise ValueError(f"invalid must be 'max' or 'zero', got {self.invalid!r}")
         if self.overlap not in ("nearest", "last"):
             raise ValueError(f"overlap must be 'nearest' or 'last', got {self.overlap!r}")
+        if self.subgoal not in ("pursuit", "visible"):
+            raise ValueError(f"subgoal must be 'pursuit' or 'visible', got {self.subgoal!r}")
 
     @property
     def lidar_rows(self) -> int:
@@ -112,7 +126,10 @@ class FeatureConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FeatureConfig:
+        """The configuration a weights file records; files from before the ``subgoal`` key
+        were trained on the plain pursuit point."""
         known = {k: v for k, v in data.items() if k in cls.__dataclass_fields__}
+        known.setdefault("subgoal", "pursuit")
         return cls(**known)
 
 
@@ -250,6 +267,50 @@ def pedestrian_grids(positions: np.ndarray, velocities: np.ndarray,
     return grid
 
 
+#: spacing of the clearance samples along a segment to a sub-goal candidate [m]
+SEGMENT_STEP_M = 0.05
+#: the first part of the segment, where the robot already stands, is not checked [m]
+SEGMENT_SKIP_M = 0.25
+
+
+def visible_subgoal(obs: Observation) -> np.ndarray:
+    """The sub-goal (2,) [m, robot frame] the robot can drive to in a straight line.
+
+    ``obs.subgoal`` (the path's pursuit point) when the segment from the robot to it keeps the
+    robot's radius from the static map (``obs.grid``'s clearance, sampled every 5 cm beyond
+    the first 25 cm); otherwise the farthest path point between the robot's nearest path
+    point and the pursuit point whose segment does; failing that, the path point after the
+    nearest. A path of fewer than 2 points leaves the sub-goal as it is.
+    """
+    path = np.asarray(obs.path, dtype=float)
+    sub = np.asarray(obs.subgoal, dtype=float).reshape(2)
+    if len(path) < 2:
+        return sub
+    grid = obs.grid
+    x, y, th = (float(v) for v in obs.pose[:3])
+    c, s = math.cos(th), math.sin(th)
+    ny, nx = grid.clearance.shape
+
+    def reachable(p: np.ndarray) -> bool:
+        n = int(math.ceil(math.hypot(p[0], p[1]) / SEGMENT_STEP_M)) + 1
+        pts = np.linspace(0.0, 1.0, n)[:, None] * p[None, :]
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) >= SEGMENT_SKIP_M]
+        wx = x + c * pts[:, 0] - s * pts[:, 1]
+        wy = y + s * pts[:, 0] + c * pts[:, 1]
+        j = np.clip(((wx - grid.origin[0]) / grid.resolution).astype(int), 0, nx - 1)
+        i = np.clip(((wy - grid.origin[1]) / grid.resolution).astype(int), 0, ny - 1)
+        return bool((grid.clearance[i, j] >= obs.robot.radius).all())
+
+    if reachable(sub):
+        return sub
+    k_sub = int(np.argmin(np.hypot(path[:, 0] - sub[0], path[:, 1] - sub[1])))
+    k_near = int(np.argmin(np.hypot(path[:, 0], path[:, 1])))
+    for k in range(k_sub, k_near, -1):
+        if reachable(path[k]):
+            return path[k].copy()
+    return path[min(k_near + 1, len(path) - 1)].copy()
+
+
 def subgoal_feature(subgoal: np.ndarray, config: FeatureConfig = DEFAULT) -> np.ndarray:
     """The sub-goal (2,) [m, robot frame] divided by the lookahead and clipped to [-1, 1]."""
     g = np.nan_to_num(np.asarray(subgoal, dtype=float).reshape(2) / config.lookahead)
@@ -283,7 +344,8 @@ def drlvo_features(obs: Observation, config: FeatureConfig = DEFAULT) -> DRLVOFe
     history = obs.scan_history if len(obs.scan_history) else (scan.ranges,)
     lidar = lidar_rows(history, scan.angle_min, scan.angle_increment, scan.range_max, config)
     peds = pedestrian_grids(obs.tracks.positions, obs.tracks.velocities, config)
-    return DRLVOFeatures(lidar, peds, subgoal_feature(obs.subgoal, config))
+    sub = visible_subgoal(obs) if config.subgoal == "visible" else obs.subgoal
+    return DRLVOFeatures(lidar, peds, subgoal_feature(sub, config))
 
 
 def flat_from_parts(lidar: np.ndarray, peds: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -304,4 +366,5 @@ def flat_from_parts(lidar: np.ndarray, peds: np.ndarray, goal: np.ndarray) -> np
 __all__ = ["CHANNELS", "DEFAULT", "DRLVOFeatures", "FLAT_SIZE", "FeatureConfig", "IMAGE_SIZE",
            "beam_window", "clean_ranges", "drlvo_features", "flat_from_parts", "lidar_rows",
            "pedestrian_cells", "pedestrian_grids", "pool_sectors", "subgoal_feature",
+           "visible_subgoal",
            "tile_lidar"]

@@ -28,7 +28,7 @@ def configurations(tables: Sequence[str] | None = None) -> list[tuple[str, int]]
 
 def available_planner_names() -> list[str]:
     """Every registered planner that can be constructed with its default parameters."""
-    from navkit.eval.protocol import load_builtin_planners
+    from navkit.eval.task import load_builtin_planners
     from navkit.planners.base import available_planners, get_planner
 
     load_builtin_planners()

@@ -1,4 +1,4 @@
-"""Building the planner's :class:`~navkit.planners.observation.Observation` from a step.
+"""Building the planner's :class:`~navkit.contract.Observation` from a step.
 
 The evaluation loop owns the world; a planner only ever receives what this module hands it.
 Everything is expressed in the robot frame through the robot's *odometry* pose (what the robot

@@ -1,7 +1,7 @@
 """The tracker interface, the registry of trackers by name, and what every tracker shares.
 
 A :class:`Tracker` turns one frame of :class:`~navkit.sensors.detector.Detections` at a time
-into :class:`~navkit.tracking.tracks.Tracks` in the odometry frame: ``reset()``, then
+into :class:`~navkit.contract.Tracks` in the odometry frame: ``reset()``, then
 ``update(detections, t)`` once per frame, ``t`` [s] being the time the tracks are wanted
 for. Before a tracker sees a frame, detections with a non-finite position are dropped and
 counted, and measurement covariances that are not finite, not symmetric or not positive

@@ -43,39 +43,49 @@ The frame: x lateral, y forward. The field spans x 0-4.5 m, y 5-9.5 m; the robot
 Worlds are named ``barn-<n>``: ``barn-0`` .. ``barn-299`` form the training split, ``barn-300``
 .. ``barn-349`` the test split (as the challenge kept its 50 test worlds apart from the 300 of
 the dataset). They are generated on demand (about 50 ms), never stored.
+
+The stages on cells (1, 2, the C-space tests of 3, 4 and 5) are :mod:`navkit.world.barn_lattice`,
+the metrics (6) :mod:`navkit.world.barn_metrics`; this module holds the fixed, versioned set:
+names and splits, the seed attempts and their tests, the world file (the scenario) and the
+catalog rows.
 """
 
 from __future__ import annotations
 
 import functools
-import heapq
-import math
 import re
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from numba import njit
-from scipy import ndimage
 
 from navkit.contract import JACKAL, JACKAL_LIDAR
-from navkit.grid_search import trace_back
 from navkit.scenario import Scenario, parse_scenario
+from navkit.world.barn_lattice import (
+    BOUNDS,
+    CELL_M,
+    GOAL,
+    START,
+    carve_crossing,
+    cellular_automaton,
+    configuration_space,
+    cspace_path,
+    lattice_center,
+    merge_cells,
+    path_in_field,
+    reference_path,
+    start_goal_connected,
+    world_lattice,
+)
+from navkit.world.barn_metrics import DifficultyMetrics, difficulty_metrics
 
-#: Bump when anything below changes the worlds it generates (the tests pin fingerprints).
 GENERATOR_VERSION = 1
 
-CELL_M = 0.15  #: obstacle cell size [m] (BARN: cylinders of radius 0.075 m)
-FIELD_CELLS = 30  #: the field is FIELD_CELLS x FIELD_CELLS cells
 FILL_LEVELS = (0.15, 0.20, 0.25, 0.30)  #: initial fill probabilities [-] (BARN)
 SMOOTHING_LEVELS = (2, 3, 4)  #: cellular-automaton iterations (BARN)
 #: The 12 (fill, smoothing) pairs; world n uses PARAMETER_GRID[n % 12].
 PARAMETER_GRID = tuple((f, s) for f in FILL_LEVELS for s in SMOOTHING_LEVELS)
-FILL_THRESHOLD = 5  #: a cell with at least this many filled neighbours fills
-CLEAR_THRESHOLD = 1  #: a cell with at most this many filled neighbours empties
-FOOTPRINT_CELLS = 2.0  #: the robot's radius in cells: 0.3 m / 0.15 m (BARN: 2 cells)
 PLANNER_MARGIN = 0.05  #: clearance beyond the robot radius that the planner test asks [m]
-DISPERSION_RADIUS = 3  #: ray length of the dispersion metric [cells] (BARN)
 SEARCH_LIMIT = 20000  #: attempts searched (when no stored attempt fits) before carving
 
 N_TRAIN = 300
@@ -83,19 +93,10 @@ N_TEST = 50
 N_WORLDS = N_TRAIN + N_TEST
 SPLITS = {"train": range(0, N_TRAIN), "test": range(N_TRAIN, N_WORLDS)}
 
-#: Map extent (xmin, ymin, xmax, ymax) [m], on the 0.15 m lattice.
-BOUNDS = (-0.45, -0.4, 4.95, 14.0)
-START = (2.65, 3.0, math.pi / 2)  #: robot start pose (x [m], y [m], heading [rad])
-GOAL = (2.65, 13.0)  #: the goal, 10 m ahead [m]
 #: Goal radius [m] of the challenge's evaluation script (the one that computes the score).
 GOAL_TOLERANCE = 1.0
 ROBOT_RADIUS = JACKAL.radius  #: [m]
-RASTER_SUBDIV = 3  #: the reference path's raster: CELL_M / 3 = 0.05 m
 
-_LATTICE_SHAPE = (96, 36)  # rows along y, columns along x, covering BOUNDS
-_FIELD_I0 = 36  # lattice row of field row 0 (y = 5.0 m)
-_FIELD_J0 = 3  # lattice column of field column 0 (x = 0.0 m)
-_BACK_WALL_I = 3  # lattice row of the back wall (y 0.05-0.2 m)
 _SEED_TAG = 20200831  # mixed into every seed (the BARN paper's arXiv date)
 _NAME = re.compile(r"^barn-(0|[1-9][0-9]*)$")
 #: For each world, the first seed attempt that passes both tests (a cache of
@@ -125,33 +126,6 @@ _ATTEMPTS: tuple[int, ...] = (
     3, 1279, 208, 61, 0, 0, 0, 2, 0, 0, 4, 26, 24, 230, 103, 413,
     0, 0, 0, 0, 0, 0, 16, 2, 35, 1311, 169, 161, 1, 0,
 )
-
-
-@dataclass(frozen=True)
-class DifficultyMetrics:
-    """The five difficulty metrics of Perille et al. 2020, averaged along a path [cells].
-
-    - ``closest_obstacle``: Euclidean distance to the nearest C-space obstacle cell;
-    - ``visibility``: mean, over the 8 grid directions whose ray meets an obstacle before the
-      grid's edge, of the free cells along the ray (the cell itself included);
-    - ``dispersion``: how many times, going round 16 rays of ``DISPERSION_RADIUS`` cells, a
-      ray that meets an obstacle neighbours one that does not [-];
-    - ``characteristic_dimension``: the free length through the cell (the cell itself not
-      counted; diagonal steps sqrt 2) along the narrowest of 4 axes;
-    - ``tortuosity``: the path's length over the distance between its ends [-].
-    """
-
-    closest_obstacle: float
-    visibility: float
-    dispersion: float
-    characteristic_dimension: float
-    tortuosity: float
-
-    def as_dict(self) -> dict[str, float]:
-        return {"closest_obstacle": self.closest_obstacle, "visibility": self.visibility,
-                "dispersion": self.dispersion,
-                "characteristic_dimension": self.characteristic_dimension,
-                "tortuosity": self.tortuosity}
 
 
 @dataclass(frozen=True)
@@ -231,69 +205,6 @@ def barn_names(split: Literal["train", "test", "all"] = "test") -> list[str]:
 # --------------------------------------------------------------------------- generation
 
 
-def cellular_automaton(rng: np.random.Generator, fill: float, iterations: int,
-                       shape: tuple[int, int] = (FIELD_CELLS, FIELD_CELLS)) -> np.ndarray:
-    """BARN's obstacle field (bool, True = obstacle); lateral edge columns are walls."""
-    grid = rng.random(shape) < fill
-    grid[:, 0] = True
-    grid[:, -1] = True
-    for _ in range(iterations):
-        grid = smoothing_step(grid)
-    return grid
-
-
-def smoothing_step(grid: np.ndarray) -> np.ndarray:
-    """One cellular-automaton iteration (fill at >= 5 filled neighbours, clear at <= 1).
-
-    Neighbours beyond the lateral edges (columns) count as filled, beyond the entry and exit
-    edges (rows) as empty; the lateral edge columns stay walls.
-    """
-    g = np.pad(grid.astype(np.int8), ((1, 1), (0, 0)), constant_values=0)
-    g = np.pad(g, ((0, 0), (1, 1)), constant_values=1)
-    n = (g[:-2, :-2] + g[:-2, 1:-1] + g[:-2, 2:] + g[1:-1, :-2] + g[1:-1, 2:]
-         + g[2:, :-2] + g[2:, 1:-1] + g[2:, 2:])
-    out = grid.copy()
-    out[n >= FILL_THRESHOLD] = True
-    out[n <= CLEAR_THRESHOLD] = False
-    out[:, 0] = True
-    out[:, -1] = True
-    return out
-
-
-def footprint_kernel(radius_cells: float = FOOTPRINT_CELLS) -> np.ndarray:
-    """The robot's disc on the lattice: offsets (a, b) whose cell square lies within
-    ``radius_cells`` of the centre cell's centre (radius 2: 5 x 5 without its corners)."""
-    m = int(math.ceil(radius_cells))
-    a = np.abs(np.arange(-m, m + 1))
-    gap = np.maximum(a - 0.5, 0.0)
-    return np.hypot(gap[:, None], gap[None, :]) <= radius_cells + 1e-9
-
-
-def configuration_space(occupied: np.ndarray, radius_cells: float = FOOTPRINT_CELLS
-                        ) -> np.ndarray:
-    """Cells whose centre lies within ``radius_cells`` of an obstacle cell (the robot's disc
-    centred there would touch it); beyond the grid is free."""
-    if radius_cells <= 0:
-        return occupied.copy()
-    return ndimage.binary_dilation(occupied, structure=footprint_kernel(radius_cells),
-                                   border_value=0)
-
-
-def _lattice(field: np.ndarray) -> np.ndarray:
-    """The whole world on the 0.15 m lattice: field, enclosure walls, open exit."""
-    lat = np.zeros(_LATTICE_SHAPE, dtype=bool)
-    i0, j0 = _FIELD_I0, _FIELD_J0
-    lat[i0:i0 + FIELD_CELLS, j0:j0 + FIELD_CELLS] = field
-    lat[_BACK_WALL_I:i0, j0] = True
-    lat[_BACK_WALL_I:i0, j0 + FIELD_CELLS - 1] = True
-    lat[_BACK_WALL_I, j0:j0 + FIELD_CELLS] = True
-    return lat
-
-
-def _lattice_cell(x: float, y: float) -> tuple[int, int]:
-    return int((y - BOUNDS[1]) / CELL_M), int((x - BOUNDS[0]) / CELL_M)
-
-
 def _seed(index: int, attempt: int) -> np.random.Generator:
     return np.random.default_rng([_SEED_TAG, GENERATOR_VERSION, index, attempt])
 
@@ -318,24 +229,6 @@ def barn_scenario(name: str) -> Scenario:
     return barn_world(name).scenario
 
 
-def cspace_path(field: np.ndarray) -> np.ndarray:
-    """The shortest 8-connected path (K, 2) of lattice cells from the start cell to the goal
-    cell through the world's C-space (no corner cutting); (0, 2) when there is none."""
-    cspace = configuration_space(_lattice(field))
-    si, sj = _lattice_cell(START[0], START[1])
-    gi, gj = _lattice_cell(GOAL[0], GOAL[1])
-    return _astar(~cspace, np.ones(_LATTICE_SHAPE), si, sj, gi, gj, False)
-
-
-def _connected(field: np.ndarray) -> bool:
-    """Start and goal in one 4-connected component of the free C-space (fast test)."""
-    free = ~configuration_space(_lattice(field))
-    labels, _ = ndimage.label(free)
-    si, sj = _lattice_cell(START[0], START[1])
-    gi, gj = _lattice_cell(GOAL[0], GOAL[1])
-    return bool(labels[si, sj] > 0 and labels[si, sj] == labels[gi, gj])
-
-
 def planner_check(scenario: Scenario) -> bool:
     """The evaluation's own test: A* on the simulator's 0.1 m occupancy grid of the scenario,
     inflated by the robot radius + ``PLANNER_MARGIN``, finds a path from start to goal."""
@@ -351,9 +244,9 @@ def _accept(index: int, attempt: int, check_planner: bool = True
     ``check_planner``, the planner test), else None."""
     fill, smoothing = PARAMETER_GRID[index % len(PARAMETER_GRID)]
     field = cellular_automaton(_seed(index, attempt), fill, smoothing)
-    if not _connected(field):
+    if not start_goal_connected(field):
         return None
-    scenario = _scenario(index, _lattice(field), fill, smoothing, False)
+    scenario = _scenario(index, world_lattice(field), fill, smoothing, False)
     if check_planner and not planner_check(scenario):
         return None
     return field, scenario
@@ -382,20 +275,19 @@ def _generate(index: int) -> BarnWorld:
             found = _accept(index, attempt)
     if found is None:
         attempt = 0
-        field = _carve(cellular_automaton(_seed(index, 0), fill, smoothing))
+        field = carve_crossing(cellular_automaton(_seed(index, 0), fill, smoothing))
         carved = True
-        scenario = _scenario(index, _lattice(field), fill, smoothing, True)
-        if not (_connected(field) and planner_check(scenario)):
+        scenario = _scenario(index, world_lattice(field), fill, smoothing, True)
+        if not (start_goal_connected(field) and planner_check(scenario)):
             raise RuntimeError(f"BARN world {index}: carving left no free path")
     else:
         field, scenario = found
     cells = cspace_path(field)
-    inside = (cells[:, 0] >= _FIELD_I0) & (cells[:, 0] < _FIELD_I0 + FIELD_CELLS)
-    metric_path = cells[inside] - np.array([_FIELD_I0, _FIELD_J0])
+    metric_path = path_in_field(cells)
     cspace = configuration_space(field)
-    path = reference_path(_lattice(field), ROBOT_RADIUS)
+    path = reference_path(world_lattice(field), ROBOT_RADIUS)
     if path is None:  # the C-space path is free for the disc; keep its centre line
-        path = np.array([START[:2]] + [_lattice_center(i, j) for i, j in cells[1:-1]]
+        path = np.array([START[:2]] + [lattice_center(i, j) for i, j in cells[1:-1]]
                         + [GOAL])
     length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
     metrics = difficulty_metrics(cspace, metric_path)
@@ -407,327 +299,7 @@ def _generate(index: int) -> BarnWorld:
                      metrics=metrics, scenario=scenario)
 
 
-def _lattice_center(i: int, j: int) -> tuple[float, float]:
-    return BOUNDS[0] + (j + 0.5) * CELL_M, BOUNDS[1] + (i + 0.5) * CELL_M
-
-
-def _carve(field: np.ndarray) -> np.ndarray:
-    """Remove the obstacle cells that block the cheapest crossing of the field.
-
-    The cheapest path from start to goal where entering a C-space cell of the field's interior
-    costs 20 free cells; every obstacle cell within ``FOOTPRINT_CELLS + 1`` cells (Chebyshev)
-    of that path's C-space cells is removed (the lateral walls stay)."""
-    lattice = _lattice(field)
-    cspace = configuration_space(lattice)
-    i0, j0, k = _FIELD_I0, _FIELD_J0, int(math.ceil(FOOTPRINT_CELLS)) + 1
-    interior = np.zeros(_LATTICE_SHAPE, dtype=bool)
-    interior[i0 - k:i0 + FIELD_CELLS + k, j0 + k + 1:j0 + FIELD_CELLS - k - 1] = True
-    cost = np.where(cspace & interior, 20.0, 1.0)
-    si, sj = _lattice_cell(START[0], START[1])
-    gi, gj = _lattice_cell(GOAL[0], GOAL[1])
-    cells = _astar(~cspace | interior, cost, si, sj, gi, gj, False)
-    out = field.copy()
-    for i, j in cells:
-        if cspace[i, j]:
-            fi, fj = i - i0, j - j0
-            out[max(fi - k, 0):max(fi + k + 1, 0),
-                max(fj - k, 1):min(fj + k + 1, FIELD_CELLS - 1)] = False
-    return out
-
-
-def reference_path(lattice: np.ndarray, radius: float) -> np.ndarray | None:
-    """The shortest path (M, 2) [m] from START to GOAL for a disc of ``radius`` [m].
-
-    A* with 16 neighbours on a raster of ``CELL_M / RASTER_SUBDIV``, a cell being free when
-    its centre lies farther than ``radius`` from every obstacle cell, then shortcut by line
-    of sight. None when no such path exists.
-    """
-    res = CELL_M / RASTER_SUBDIV
-    fine = np.repeat(np.repeat(lattice, RASTER_SUBDIV, axis=0), RASTER_SUBDIV, axis=1)
-    clearance = ndimage.distance_transform_edt(~fine) * res - 0.5 * res
-    free = clearance > radius
-    si, sj = int((START[1] - BOUNDS[1]) / res), int((START[0] - BOUNDS[0]) / res)
-    gi, gj = int((GOAL[1] - BOUNDS[1]) / res), int((GOAL[0] - BOUNDS[0]) / res)
-    if not (free[si, sj] and free[gi, gj]):
-        return None
-    cells = _astar(free, np.ones(free.shape), si, sj, gi, gj, True)
-    if not len(cells):
-        return None
-    pts = np.empty((len(cells), 2))
-    pts[:, 0] = BOUNDS[0] + (cells[:, 1] + 0.5) * res
-    pts[:, 1] = BOUNDS[1] + (cells[:, 0] + 0.5) * res
-    pts[0] = START[:2]
-    pts[-1] = GOAL
-    keep = _shortcut(pts, free, BOUNDS[0], BOUNDS[1], res)
-    return pts[keep]
-
-
-@njit(cache=True)
-def _astar(free, cost, si, sj, gi, gj, knight):
-    """Cheapest 8- (or 16-) connected cell path on ``free``; entering a cell costs the move's
-    length times ``cost`` of the cell. No corner cutting. Returns (K, 2) cells or (0, 2)."""
-    ny, nx = free.shape
-    if not (free[si, sj] and free[gi, gj]):
-        return np.zeros((0, 2), dtype=np.int64)
-    g = np.full((ny, nx), np.inf)
-    parent = np.full((ny, nx), -1, dtype=np.int64)
-    closed = np.zeros((ny, nx), dtype=np.bool_)
-    n_moves = 16 if knight else 8
-    di = np.array([-1, -1, -1, 0, 0, 1, 1, 1, -1, -1, 1, 1, -2, -2, 2, 2])
-    dj = np.array([-1, 0, 1, -1, 1, -1, 0, 1, -2, 2, -2, 2, -1, 1, -1, 1])
-    g[si, sj] = 0.0
-    heap = [(math.hypot(gi - si, gj - sj), si * nx + sj)]
-    found = False
-    while len(heap) > 0:
-        _, idx = heapq.heappop(heap)
-        i = idx // nx
-        j = idx % nx
-        if closed[i, j]:
-            continue
-        closed[i, j] = True
-        if i == gi and j == gj:
-            found = True
-            break
-        for k in range(n_moves):
-            a = di[k]
-            b = dj[k]
-            ni = i + a
-            nj = j + b
-            if ni < 0 or nj < 0 or ni >= ny or nj >= nx or not free[ni, nj] or closed[ni, nj]:
-                continue
-            if k < 8:
-                if a != 0 and b != 0 and not (free[i + a, j] and free[i, j + b]):
-                    continue
-            elif abs(b) == 2:
-                if not (free[i, j + b // 2] and free[i + a, j + b // 2]):
-                    continue
-            else:
-                if not (free[i + a // 2, j] and free[i + a // 2, j + b]):
-                    continue
-            ng = g[i, j] + math.hypot(a, b) * cost[ni, nj]
-            if ng < g[ni, nj]:
-                g[ni, nj] = ng
-                parent[ni, nj] = idx
-                heapq.heappush(heap, (ng + math.hypot(gi - ni, gj - nj), ni * nx + nj))
-    if not found:
-        return np.zeros((0, 2), dtype=np.int64)
-    return trace_back(parent, gi, gj)
-
-
-@njit(cache=True)
-def _visible(p, q, free, x0, y0, res):
-    """True when every point of segment p-q (sampled at res / 4) lies in a free cell."""
-    ny, nx = free.shape
-    d = math.hypot(q[0] - p[0], q[1] - p[1])
-    n = int(d / (0.25 * res)) + 1
-    for s in range(n + 1):
-        t = s / n
-        x = p[0] + t * (q[0] - p[0])
-        y = p[1] + t * (q[1] - p[1])
-        i = int((y - y0) / res)
-        j = int((x - x0) / res)
-        if i < 0 or j < 0 or i >= ny or j >= nx or not free[i, j]:
-            return False
-    return True
-
-
-@njit(cache=True)
-def _shortcut(pts, free, x0, y0, res):
-    """Indices of a taut subsequence of ``pts``: from each kept point, the farthest point
-    still in line of sight."""
-    n = pts.shape[0]
-    keep = [0]
-    i = 0
-    while i < n - 1:
-        j = n - 1
-        while j > i + 1 and not _visible(pts[i], pts[j], free, x0, y0, res):
-            j -= 1
-        keep.append(j)
-        i = j
-    return np.array(keep, dtype=np.int64)
-
-
-# --------------------------------------------------------------------------- metrics
-
-#: The 16 dispersion rays (di, dj), in order of angle; knight rays take 2 cells per step.
-DISPERSION_RAYS = ((0, 1), (1, 2), (1, 1), (2, 1), (1, 0), (2, -1), (1, -1), (1, -2),
-                   (0, -1), (-1, -2), (-1, -1), (-2, -1), (-1, 0), (-2, 1), (-1, 1), (-1, 2))
-_RAYS = np.array(DISPERSION_RAYS, dtype=np.int64)
-_DIRS8 = np.array([(0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1)],
-                  dtype=np.int64)
-_AXES = np.array([(0, 1), (1, 0), (1, 1), (1, -1)], dtype=np.int64)
-
-
-def closest_obstacle_map(occupied: np.ndarray) -> np.ndarray:
-    """Euclidean distance [cells] from each cell to the nearest occupied cell (0 on one);
-    inf everywhere when nothing is occupied."""
-    if not occupied.any():
-        return np.full(occupied.shape, np.inf)
-    return ndimage.distance_transform_edt(~occupied)
-
-
-@njit(cache=True)
-def cell_visibility(occupied, i, j):
-    """Average visibility of cell (i, j) [cells]; NaN on an obstacle or when no ray meets
-    one."""
-    ny, nx = occupied.shape
-    if occupied[i, j]:
-        return np.nan
-    total = 0.0
-    count = 0
-    for k in range(8):
-        a = _DIRS8[k, 0]
-        b = _DIRS8[k, 1]
-        r, c = i, j
-        run = 0
-        hit = False
-        while 0 <= r < ny and 0 <= c < nx:
-            if occupied[r, c]:
-                hit = True
-                break
-            run += 1
-            r += a
-            c += b
-        if hit:
-            total += run
-            count += 1
-    return total / count if count > 0 else np.nan
-
-
-@njit(cache=True)
-def cell_dispersion(occupied, i, j, radius):
-    """Dispersion of cell (i, j): changes between rays that meet an obstacle within
-    ``radius`` cells and rays that do not, going once round the 16 rays; NaN on an obstacle."""
-    ny, nx = occupied.shape
-    if occupied[i, j]:
-        return np.nan
-    walls = np.zeros(16, dtype=np.bool_)
-    for k in range(16):
-        a = _RAYS[k, 0]
-        b = _RAYS[k, 1]
-        per_step = 2 if (abs(a) == 2 or abs(b) == 2) else 1
-        steps = (radius + per_step - 1) // per_step
-        r, c = i, j
-        for _ in range(steps):
-            r += a
-            c += b
-            if r < 0 or c < 0 or r >= ny or c >= nx:
-                break
-            if occupied[r, c]:
-                walls[k] = True
-                break
-    changes = 0
-    for k in range(16):
-        if walls[k] != walls[(k + 1) % 16]:
-            changes += 1
-    return float(changes)
-
-
-@njit(cache=True)
-def cell_characteristic_dimension(occupied, i, j):
-    """Free length [cells] through (i, j) along the narrowest of 4 axes, the cell itself not
-    counted, diagonal steps sqrt 2; NaN on an obstacle."""
-    ny, nx = occupied.shape
-    if occupied[i, j]:
-        return np.nan
-    best = np.inf
-    for k in range(4):
-        a = _AXES[k, 0]
-        b = _AXES[k, 1]
-        step = math.hypot(a, b)
-        length = 0.0
-        for sgn in (1, -1):
-            r = i + sgn * a
-            c = j + sgn * b
-            while 0 <= r < ny and 0 <= c < nx and not occupied[r, c]:
-                length += step
-                r += sgn * a
-                c += sgn * b
-        best = min(best, length)
-    return best
-
-
-def tortuosity(path: np.ndarray) -> float:
-    """Path length over the distance between its ends [-] (1 for fewer than 2 points or a
-    closed path)."""
-    p = np.asarray(path, dtype=float)
-    if len(p) < 2:
-        return 1.0
-    arc = float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
-    chord = float(np.hypot(*(p[-1] - p[0])))
-    return arc / chord if chord > 0 else 1.0
-
-
-def metric_maps(occupied: np.ndarray, radius: int = DISPERSION_RADIUS) -> dict[str, np.ndarray]:
-    """Every cell's value of the four per-cell metrics (NaN on obstacles), for plots."""
-    occ = np.ascontiguousarray(occupied, dtype=np.bool_)
-    ny, nx = occ.shape
-    out = {"closest_obstacle": closest_obstacle_map(occ).astype(float)}
-    for key in ("visibility", "dispersion", "characteristic_dimension"):
-        out[key] = np.full((ny, nx), np.nan)
-    for i in range(ny):
-        for j in range(nx):
-            out["visibility"][i, j] = cell_visibility(occ, i, j)
-            out["dispersion"][i, j] = cell_dispersion(occ, i, j, radius)
-            out["characteristic_dimension"][i, j] = cell_characteristic_dimension(occ, i, j)
-    out["closest_obstacle"][occ] = np.nan
-    return out
-
-
-def difficulty_metrics(occupied: np.ndarray, path: np.ndarray,
-                       radius: int = DISPERSION_RADIUS) -> DifficultyMetrics:
-    """The five metrics of Perille et al. 2020 for ``path`` (K, 2) cells on the C-space
-    ``occupied`` (the per-cell ones averaged over the path's cells, NaN-skipping)."""
-    occ = np.ascontiguousarray(occupied, dtype=np.bool_)
-    cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
-    if len(cells) == 0:
-        nan = math.nan
-        return DifficultyMetrics(nan, nan, nan, nan, nan)
-    dist = closest_obstacle_map(occ)
-    vals: dict[str, list[float]] = {"c": [], "v": [], "d": [], "w": []}
-    for i, j in cells:
-        i, j = int(i), int(j)
-        vals["c"].append(math.nan if occ[i, j] else float(dist[i, j]))
-        vals["v"].append(cell_visibility(occ, i, j))
-        vals["d"].append(cell_dispersion(occ, i, j, radius))
-        vals["w"].append(cell_characteristic_dimension(occ, i, j))
-
-    def mean(x: list[float]) -> float:
-        a = np.asarray(x, dtype=float)
-        a = a[np.isfinite(a)]
-        return float(a.mean()) if a.size else math.nan
-
-    return DifficultyMetrics(mean(vals["c"]), mean(vals["v"]), mean(vals["d"]), mean(vals["w"]),
-                             tortuosity(cells))
-
-
-# --------------------------------------------------------------------------- geometry
-
-
-def merge_cells(occupied: np.ndarray) -> list[tuple[int, int, int, int]]:
-    """Occupied cells as disjoint rectangles ``(i0, j0, i1, j1)`` (ends exclusive): runs along
-    each row, stacked while the next row has the same run; the orientation (rows or columns)
-    that gives fewer rectangles wins."""
-    a = _merge_rows(occupied)
-    b = [(i0, j0, i1, j1) for (j0, i0, j1, i1) in _merge_rows(occupied.T)]
-    return a if len(a) <= len(b) else b
-
-
-def _merge_rows(occ: np.ndarray) -> list[tuple[int, int, int, int]]:
-    rects: list[tuple[int, int, int, int]] = []
-    open_runs: dict[tuple[int, int], int] = {}
-    ny = occ.shape[0]
-    for i in range(ny + 1):
-        runs: set[tuple[int, int]] = set()
-        if i < ny:
-            row = np.concatenate([[False], occ[i], [False]]).astype(np.int8)
-            edges = np.flatnonzero(np.diff(row))
-            runs = {(int(edges[k]), int(edges[k + 1])) for k in range(0, len(edges), 2)}
-        for run in [r for r in open_runs if r not in runs]:
-            rects.append((open_runs.pop(run), run[0], i, run[1]))
-        for run in runs:
-            open_runs.setdefault(run, i)
-    return sorted(rects)
+# --------------------------------------------------------------------------- the world file
 
 
 def _scenario(index: int, lattice: np.ndarray, fill: float, smoothing: int,
@@ -787,13 +359,10 @@ def catalog_rows() -> list[dict[str, object]]:
     return rows
 
 
-__all__ = ["BOUNDS", "BarnWorld", "DifficultyMetrics", "GENERATOR_VERSION", "GOAL",
-           "N_TEST", "N_TRAIN", "N_WORLDS", "PARAMETER_GRID", "START", "barn_index",
-           "barn_names", "barn_scenario", "barn_world", "catalog_note", "catalog_rows",
-           "cellular_automaton", "configuration_space", "cspace_path", "difficulty_metrics",
-           "find_attempt", "footprint_kernel", "generate_world", "is_barn_name", "merge_cells",
-           "metric_maps", "planner_check", "reference_path", "smoothing_step", "split_of",
-           "tortuosity"]
+__all__ = ["BarnWorld", "GENERATOR_VERSION", "N_TEST", "N_TRAIN", "N_WORLDS", "PARAMETER_GRID",
+           "barn_index", "barn_names", "barn_scenario", "barn_world", "catalog_note",
+           "catalog_rows", "find_attempt", "generate_world", "is_barn_name", "planner_check",
+           "split_of"]
 
 
 def _attempt_table_source() -> str:

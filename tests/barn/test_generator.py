@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from navkit.contract import JACKAL, OccupancyGrid
-from navkit.world import barn
+from navkit.world import barn, barn_lattice
 from navkit.world.static_map import StaticMap
 
 # Fingerprints of the generator's output. A change here means the worlds changed: bump
@@ -44,9 +44,9 @@ def test_generation_is_deterministic_and_worlds_differ():
 
 
 def test_cellular_automaton_is_deterministic_per_seed():
-    f1 = barn.cellular_automaton(np.random.default_rng(5), 0.25, 3)
-    f2 = barn.cellular_automaton(np.random.default_rng(5), 0.25, 3)
-    f3 = barn.cellular_automaton(np.random.default_rng(6), 0.25, 3)
+    f1 = barn_lattice.cellular_automaton(np.random.default_rng(5), 0.25, 3)
+    f2 = barn_lattice.cellular_automaton(np.random.default_rng(5), 0.25, 3)
+    f3 = barn_lattice.cellular_automaton(np.random.default_rng(6), 0.25, 3)
     assert np.array_equal(f1, f2) and not np.array_equal(f1, f3)
     assert f1.shape == (30, 30) and f1[:, 0].all() and f1[:, -1].all()
 
@@ -60,11 +60,11 @@ def _walled(n: int = 5) -> np.ndarray:
 def test_smoothing_rule():
     g = _walled()
     g[1, 1] = g[1, 2] = g[1, 3] = g[2, 1] = g[2, 3] = True
-    assert barn.smoothing_step(g)[2, 2]  # 5 filled neighbours: fills
+    assert barn_lattice.smoothing_step(g)[2, 2]  # 5 filled neighbours: fills
     g = _walled(7)
     g[1, 1] = g[1, 2] = g[2, 1] = g[3, 1] = True
     g[5, 4] = True
-    out = barn.smoothing_step(g)
+    out = barn_lattice.smoothing_step(g)
     assert not out[2, 2]  # 4 filled neighbours: stays empty
     assert out[1, 2] and out[3, 1]  # 2 to 4 neighbours: kept
     assert not out[5, 4]  # no filled neighbour: cleared
@@ -72,11 +72,11 @@ def test_smoothing_rule():
     # beyond the entry edge counts as empty: 4 filled neighbours in the grid, 3 beyond it
     g = _walled()
     g[0, 1] = g[0, 3] = g[1, 1] = g[1, 2] = True
-    assert not barn.smoothing_step(g)[0, 2]
+    assert not barn_lattice.smoothing_step(g)[0, 2]
 
 
 def test_footprint_is_the_robots_disc():
-    k = barn.footprint_kernel(2.0)
+    k = barn_lattice.footprint_kernel(2.0)
     assert k.shape == (5, 5) and k.sum() == 21  # 5 x 5 without its corners
     assert not k[0, 0] and k[0, 1] and k[2, 2]
 
@@ -89,7 +89,7 @@ def test_every_world_has_a_free_path(index):
     assert not w.cspace[w.metric_path[:, 0], w.metric_path[:, 1]].any()
     # the simulator's grid plans start -> goal with the evaluation's inflation
     grid = engine_grid(w)
-    path = grid.plan(barn.START[:2], barn.GOAL, JACKAL.radius + barn.PLANNER_MARGIN)
+    path = grid.plan(barn_lattice.START[:2], barn_lattice.GOAL, JACKAL.radius + barn.PLANNER_MARGIN)
     assert path is not None
     # the reference path is free for the robot's disc (checked on the exact geometry)
     smap = StaticMap.from_geometry(w.scenario.world)
@@ -116,13 +116,14 @@ def test_many_seeds_always_leave_a_free_path():
             continue
         accepted += 1
         field, scenario = found
-        assert len(barn.cspace_path(field)) > 0 and barn.planner_check(scenario)
-        assert barn.reference_path(barn._lattice(field), JACKAL.radius) is not None
+        assert len(barn_lattice.cspace_path(field)) > 0 and barn.planner_check(scenario)
+        lattice = barn_lattice.world_lattice(field)
+        assert barn_lattice.reference_path(lattice, JACKAL.radius) is not None
     assert 4 <= accepted < 24
-    dense = barn.cellular_automaton(np.random.default_rng(0), 0.45, 3)
-    assert len(barn.cspace_path(dense)) == 0  # hopeless as drawn
-    carved = barn._carve(dense)
-    assert len(barn.cspace_path(carved)) > 0
+    dense = barn_lattice.cellular_automaton(np.random.default_rng(0), 0.45, 3)
+    assert len(barn_lattice.cspace_path(dense)) == 0  # hopeless as drawn
+    carved = barn_lattice.carve_crossing(dense)
+    assert len(barn_lattice.cspace_path(carved)) > 0
     assert carved[:, 0].all() and carved[:, -1].all()  # the lateral walls stay
     assert (carved <= dense).all()  # carving only removes obstacles
 
@@ -146,8 +147,8 @@ def test_scenario_is_the_barn_setup():
 
 def test_merged_boxes_cover_exactly_the_occupied_cells():
     w = barn.generate_world(9)
-    lattice = barn._lattice(w.field)
-    rects = barn.merge_cells(lattice)
+    lattice = barn_lattice.world_lattice(w.field)
+    rects = barn_lattice.merge_cells(lattice)
     cover = np.zeros(lattice.shape, dtype=int)
     for i0, j0, i1, j1 in rects:
         cover[i0:i1, j0:j1] += 1

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from navkit.world.barn import (
+from navkit.world.barn_metrics import (
     cell_characteristic_dimension,
     cell_dispersion,
     cell_visibility,

@@ -15,9 +15,10 @@ from navkit.cli.main import app
 from navkit.eval.barn_score import BarnRun, score_runs, world_optimal_time
 from navkit.eval.barn_suite import barn_protocol, barn_rows, split_worlds
 from navkit.eval.config import ProtocolConfig
-from navkit.eval.protocol import TrialTask, run_trial
+from navkit.eval.protocol import run_trial
 from navkit.eval.runner import evaluate, prepare
 from navkit.eval.store import Store
+from navkit.eval.task import TrialTask
 
 runner = CliRunner()
 

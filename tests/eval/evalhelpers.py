@@ -19,7 +19,7 @@ def prepared(planner: str = "test-seek", peds: int = 2, goals: int = 3, percepti
 
 
 def trial_task(planner: str = "test-seek", trial: int = 0, **kw):
-    from navkit.eval.protocol import TrialTask
+    from navkit.eval.task import TrialTask
 
     p = prepared(planner, **kw)
     return TrialTask(p.config, p.scenario_json, trial)

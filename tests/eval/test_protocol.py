@@ -9,8 +9,9 @@ import pytest
 from evalhelpers import prepared, trial_task
 
 from navkit.eval.metrics import deterministic_part
-from navkit.eval.protocol import TrialTask, run_trial, trial_seed
+from navkit.eval.protocol import run_trial
 from navkit.eval.runner import EvalError, prepare
+from navkit.eval.task import TrialTask, trial_seed
 
 GT = "ground-truth"
 

@@ -123,7 +123,7 @@ def test_column_labels_tell_parameter_variants_apart():
 
     base = {"world": "lobby", "world_digest": "x", "peds": 5}
     assert planner_label(EvalConfig(planner="dwa", **base)) == "dwa"
-    from navkit.eval.protocol import resolve_planner
+    from navkit.eval.task import resolve_planner
 
     params = resolve_planner("mpc").Params(solver="osqp").model_dump(mode="json")
     assert planner_label(EvalConfig(planner="mpc", planner_params=params, **base)) \

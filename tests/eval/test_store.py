@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from evalhelpers import prepared
 
-from navkit.eval.protocol import LegResult
+from navkit.eval.outcomes import LegResult
 from navkit.eval.store import (
     DB_NAME,
     SCHEMA_VERSION,

@@ -11,7 +11,8 @@ import pytest
 
 from navkit.contract import TURTLEBOT2, Unicycle
 from navkit.planners import MPCPlanner
-from navkit.planners.mpc import _ipopt_backend, _Scene, rollout, slot_ladder
+from navkit.planners.mpc import slot_ladder
+from navkit.planners.mpc_solvers import MPCScene, ipopt_backend, rollout
 from navkit.testing import synthetic_observation
 
 SOLVERS = ["ipopt", "osqp"]
@@ -149,15 +150,15 @@ def test_casadi_and_osqp_are_imported_lazily() -> None:
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-def _scene(peds: list[list[float]], offsets: list[float]) -> _Scene:
+def _scene(peds: list[list[float]], offsets: list[float]) -> MPCScene:
     """Two pedestrian slots and two static slots (unused: radius 0, offset inf)."""
     ped = np.zeros((2, 4))
     ped[:len(peds)] = np.reshape(peds, (-1, 4))
     radii = np.array([0.7 if i < len(peds) else 0.0 for i in range(2)])
     off = np.array(offsets + [np.inf] * (2 - len(offsets)))
     normals = np.array([[1.0, 0.0], [0.0, 1.0]])
-    return _Scene(np.array([3.0, 0.0]), ped[:, :2], ped[:, 2:], radii, normals, off,
-                  np.array([0.3, 0.0]))
+    return MPCScene(np.array([3.0, 0.0]), ped[:, :2], ped[:, 2:], radii, normals, off,
+                    np.array([0.3, 0.0]))
 
 
 def test_in_reach_marks_the_constraints_that_can_bind() -> None:
@@ -184,8 +185,8 @@ def test_dropping_obstacles_out_of_reach_keeps_the_plan() -> None:
     near_s = np.flatnonzero(statics.any(axis=1))
     assert list(near_p) == [0] and len(near_s) == 0
     guess = np.tile([0.3, 0.0], (20, 1))
-    u_full = _ipopt_backend(p, TURTLEBOT2, 20, 2, 2).solve(full, guess, None)[0]
-    u_pruned = _ipopt_backend(p, TURTLEBOT2, 20, 1, 0).solve(
+    u_full = ipopt_backend(p, TURTLEBOT2, 20, 2, 2).solve(full, guess, None)[0]
+    u_pruned = ipopt_backend(p, TURTLEBOT2, 20, 1, 0).solve(
         full.subset(near_p, near_s, 1, 0), guess, None)[0]
     assert np.abs(u_full[0] - u_pruned[0]).max() < 2e-3
     assert np.abs(u_full - u_pruned).max() < 0.05
@@ -207,11 +208,11 @@ def test_a_crowd_out_of_reach_is_ignored_and_a_near_one_is_not() -> None:
     cmd = planner.act(synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0), pedestrians=far,
                                             twist=(0.3, 0.0)))
     assert cmd.debug.fallback is None
-    assert planner.backend_ is _ipopt_backend(planner.params, TURTLEBOT2, 20, 0, 0)
+    assert planner.backend_ is ipopt_backend(planner.params, TURTLEBOT2, 20, 0, 0)
     near = np.vstack([far, [[1.0, 0.1, 0.0, 0.0]]])
     planner.act(synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0), pedestrians=near,
                                       twist=(0.3, 0.0)))
-    assert planner.backend_ is _ipopt_backend(planner.params, TURTLEBOT2, 20, 1, 0)
+    assert planner.backend_ is ipopt_backend(planner.params, TURTLEBOT2, 20, 1, 0)
 
 
 def test_without_pruning_every_slot_is_in_the_nlp() -> None:
@@ -219,5 +220,5 @@ def test_without_pruning_every_slot_is_in_the_nlp() -> None:
     planner.reset(TURTLEBOT2, np.array([6.0, 0.0]), seed=0)
     planner.act(synthetic_observation((0.0, 0.0, 0.0), (6.0, 0.0), twist=(0.3, 0.0)))
     p = planner.params
-    assert planner.backend_ is _ipopt_backend(p, TURTLEBOT2, 20, p.max_pedestrians,
-                                              p.max_static)
+    assert planner.backend_ is ipopt_backend(p, TURTLEBOT2, 20, p.max_pedestrians,
+                                             p.max_static)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from navkit.tracking.base import make_tracker
-from navkit.tracking.mht import _alternatives, _expand, _successors
+from navkit.tracking.mht_assignment import expand_hypothesis, ranked_alternatives, successors
 
 
 def brute_force_matchings(gain: np.ndarray) -> list[float]:
@@ -28,15 +28,15 @@ def brute_force_matchings(gain: np.ndarray) -> list[float]:
 
 def enumerate_children(hl, gain, k):
     """The k best children of one hypothesis, enumerated as the MHT does."""
-    best, _, pending = _expand(hl, gain, np.isfinite(gain), k, math.inf, {})
-    items = _alternatives(pending, k, math.inf)
+    best, _, pending = expand_hypothesis(hl, gain, np.isfinite(gain), k, math.inf, {})
+    items = ranked_alternatives(pending, k, math.inf)
     out = [best]
     heap = [(items[0].deltas[0], (0, 1, None))] if items else []
     while heap and len(out) < k:
         heap.sort(key=lambda e: e[0])
         delta, node = heap.pop(0)
         out.append(best - delta)
-        heap.extend(_successors(items, node, delta))
+        heap.extend(successors(items, node, delta))
     return out
 
 

@@ -10,7 +10,7 @@ from scipy.stats import chi2
 
 from navkit.tracking import kalman
 from navkit.tracking.base import make_tracker
-from navkit.tracking.mht import segment_association
+from navkit.tracking.segment_association import segment_association
 
 DT = 0.05
 

@@ -1,0 +1,95 @@
+"""How a leg ends and what a trial leaves: outcomes, leg and trial results.
+
+:func:`leg_outcome` is the one place that decides how a leg ends (the definitions of
+:class:`~navkit.eval.config.ProtocolConfig`); a :class:`LegResult` carries the outcome, the
+leg's metrics as plain JSON data and its step log; legs that never ran to their end (a worker
+died, the run was interrupted) are returned ``aborted`` and not counted in aggregates.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from navkit.eval.config import ProtocolConfig
+from navkit.eval.task import TrialTask
+from navkit.scenario import Scenario
+
+OUTCOMES = ("success", "collision", "timeout", "error", "aborted")
+
+
+@dataclass
+class LegResult:
+    """One leg: its outcome, its metrics (plain JSON data) and its step log (float32 columns).
+
+    ``outcome`` is one of :data:`OUTCOMES`; ``aborted`` marks a leg that never ran to its end
+    because its worker died or the run was interrupted (not counted in aggregates).
+    """
+
+    trial: int
+    leg: int
+    outcome: str
+    metrics: dict[str, Any]
+    log: dict[str, np.ndarray] = field(default_factory=dict)
+    error: str | None = None
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "success"
+
+
+@dataclass
+class TrialResult:
+    """Every leg of one trial, the trial's wall time [s] and a trial-level error, if any."""
+
+    trial: int
+    legs: list[LegResult]
+    wall_s: float
+    error: str | None = None
+
+
+def leg_outcome(proto: ProtocolConfig, collided: bool, goal_distance_m: float,
+                tolerance_m: float, elapsed_s: float, timeout_s: float) -> str | None:
+    """The outcome of a leg after a step, or None while it goes on (the definitions of
+    :class:`~navkit.eval.config.ProtocolConfig`): a counted contact ends it as a collision
+    (with ``on_collision = "end"``); reaching the goal is a success unless a contact came
+    first; the timeout ends it as a timeout, or as a collision after a contact."""
+    if collided and proto.on_collision == "end":
+        return "collision"
+    if goal_distance_m <= tolerance_m:
+        return "collision" if collided else "success"
+    if elapsed_s >= timeout_s - 1e-9:
+        return "collision" if collided else "timeout"
+    return None
+
+
+def json_number(x: Any) -> Any:
+    """``x`` as a plain JSON value: numpy numbers as Python ones, non-finite floats as None."""
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    return x
+
+
+def aborted_leg(trial: int, leg: int, goals: np.ndarray, error: str) -> LegResult:
+    """The result of leg ``leg`` of trial ``trial`` that never ran (goals (G, 2) [m])."""
+    g = goals[leg % len(goals)]
+    metrics = {"goal_index": leg % len(goals), "goal_x": float(g[0]), "goal_y": float(g[1]),
+               "outcome": "aborted", "success": False, "error": error}
+    return LegResult(trial, leg, "aborted", metrics, {}, error)
+
+
+def aborted_legs(task: TrialTask, done: set[int], error: str) -> list[LegResult]:
+    """Placeholder results for the legs of ``task`` not in ``done``, marked ``aborted``."""
+    goals = np.asarray(Scenario.model_validate_json(task.scenario_json).goals, dtype=float)
+    return [aborted_leg(task.trial, k, goals, error) for k in range(task.config.goals)
+            if k not in done]
+
+
+__all__ = ["OUTCOMES", "LegResult", "TrialResult", "aborted_leg", "aborted_legs", "json_number",
+           "leg_outcome"]
