@@ -302,6 +302,11 @@ class LearnedParams(PlannerParams):
                            "robot's top speed (v = (a0 + 1) / 2 * v_scale) [m/s]")
     w_scale: float = Field(2.0, gt=0, description="turn rate at a1 = 1, the training robot's "
                            "limit (w = a1 * w_scale) [rad/s]")
+    subgoal: Literal["file", "pursuit", "visible"] = Field(
+        "visible", description="the sub-goal the network reads: 'pursuit' (the path's "
+        "pursuit point, the paper's), 'visible' (pulled back along the path until the robot "
+        "can reach it in a straight line, navkit.learning.features.visible_subgoal) or 'file' "
+        "(what the weights were trained with) [-]")
     barn: bool = Field(False, description="the paper's BARN deployment: full 270 deg lidar "
                        "history, zero pedestrian grids, barn_lookahead sub-goal, speed switch "
                        "[-]")
@@ -394,6 +399,8 @@ class _LearnedPlanner(_WeightsPlanner):
         super().reset(robot, goal, seed=seed)
         self._set_threads()
         self.model_, self.forward_, self.features_, self.info_ = self.load()
+        if self.params.subgoal != "file":
+            self.features_ = dataclasses.replace(self.features_, subgoal=self.params.subgoal)
         if self.params.barn:
             self.features_ = dataclasses.replace(self.features_, fov="full",
                                                  lookahead=self.params.barn_lookahead)

@@ -150,3 +150,44 @@ def test_bad_config_values():
         FeatureConfig(fov="back")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="positive"):
         FeatureConfig(n_scans=0)
+
+
+def test_visible_subgoal_keeps_a_reachable_pursuit_point(observation):
+    from navkit.learning.features import visible_subgoal
+
+    obs = observation(pose=(0.0, 0.0, 0.0), goal=(5.0, 0.0))
+    assert np.array_equal(visible_subgoal(obs), obs.subgoal)
+
+
+def test_visible_subgoal_does_not_cut_the_corner_of_a_door_post(observation):
+    """A wall ends at (1, 0.5); the path goes up past its end, then east. The 2 m pursuit
+    point lies behind the post (the straight line to it passes 5 cm from the corner); the
+    visible sub-goal is an earlier path point that the robot's disc reaches in a line."""
+    from navkit.learning.features import DEFAULT, drlvo_features, visible_subgoal
+
+    wall = np.array([[1.0, -5.0, 1.0, 0.5]])
+    path = np.vstack([np.linspace((0.0, 0.0), (0.0, 1.0), 11),
+                      np.linspace((0.1, 1.0), (3.0, 1.0), 30)])
+    obs = observation(pose=(0.0, 0.0, 0.0), goal=(3.0, 1.0), segments=wall, path=path)
+    sub = visible_subgoal(obs)
+    assert np.hypot(*(obs.subgoal - (1.8, 1.0))) < 1e-9  # the pursuit point, behind the post
+    assert not np.allclose(sub, obs.subgoal)
+    assert np.min(np.hypot(*(path - sub).T)) < 1e-9  # a point of the path
+    # the segment to it keeps the robot's radius from the wall (robot frame = map frame here)
+    t = np.linspace(0.0, 1.0, 200)[:, None] * sub[None, :]
+    corner_gap = np.hypot(t[:, 0] - 1.0, t[:, 1] - 0.5).min()
+    assert corner_gap >= obs.robot.radius - 0.1  # the grid's 0.1 m cells
+    assert np.hypot(*sub) > 0.5  # still ahead, not the robot's own position
+    got = drlvo_features(obs, DEFAULT).goal
+    assert np.allclose(got, np.clip(sub / DEFAULT.lookahead, -1, 1), atol=1e-6)
+
+
+def test_feature_files_from_before_the_subgoal_key_read_as_pursuit():
+    from navkit.learning.features import FeatureConfig
+
+    old = FeatureConfig().to_dict()
+    del old["subgoal"]
+    assert FeatureConfig.from_dict(old).subgoal == "pursuit"
+    assert FeatureConfig().subgoal == "visible"
+    with pytest.raises(ValueError, match="subgoal"):
+        FeatureConfig(subgoal="nearest")
