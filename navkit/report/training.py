@@ -3,7 +3,8 @@
 The x axis is environment steps, counted across the stages in the order they ran: the
 teacher's demonstrations, the DAgger rounds' collections (the CNN is fitted on the
 demonstrations, so its epochs sit at the demonstrations' count) and the PPO iterations of
-each kind. Four panels:
+each kind; the A1 stages (``a1-rd``, ``a1-rc``), trained from scratch, count from 0. Four
+panels:
 
 - success: the selection trials (lobby, 35 pedestrians, MHT; markers) of every stage, and the
   legs driven while training (lines: the teacher's demonstrations, the learner's legs in
@@ -41,9 +42,9 @@ def training_curves(out: Path) -> dict[str, dict[str, list[tuple[float, float]]]
             curves.setdefault(series, {}).setdefault(panel, []).append((float(x), float(y)))
 
     demos = _summary(out / "demos" / "summary.json")
-    if not demos and not (out / "cnn").exists():
-        raise ValueError(f"{out} holds no training stage (no demos/summary.json): pass the "
-                         "--out folder of navkit train")
+    if not demos and not any((out / s).exists() for s in ("cnn", "a1-rd", "a1-rc")):
+        raise ValueError(f"{out} holds no training stage (no demos/summary.json, no a1-rd or "
+                         "a1-rc folder): pass the --out folder of navkit train")
     steps = float(demos.get("samples", 0))
     add("teacher (rvo) legs", "success", steps, demos.get("teacher_success"))
     for rec in _lines(out / "cnn" / "log.jsonl"):
@@ -62,8 +63,7 @@ def training_curves(out: Path) -> dict[str, dict[str, list[tuple[float, float]]]
         add("dagger selection", "collision static", steps, s["collision_static"])
         add("dagger selection", "speed", steps, s.get("speed_mps"))
         add("dagger learner legs", "success", steps, rec.get("learner_success_collecting"))
-    base = steps
-    for kind in ("drlvo", "drl"):
+    for kind, base in (("drlvo", steps), ("drl", steps), ("a1-rd", 0.0), ("a1-rc", 0.0)):
         for rec in _lines(out / kind / "log.jsonl"):
             x = base + float(rec.get("steps", 0))
             if rec.get("event") == "iteration":

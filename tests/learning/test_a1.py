@@ -334,3 +334,17 @@ def test_tiny_a1_training_resumes_and_ships(tmp_path):
     assert entry["init"] == "scratch" and entry["network"] == "cnn1d"
     model, _, _ = load_policy(shipped[0], kind="a1-rd")
     assert model.discrete
+
+
+def test_training_curves_of_an_a1_only_folder_count_from_zero(tmp_path):
+    from navkit.report.training import training_curves
+
+    (tmp_path / "a1-rc").mkdir()
+    lines = [{"event": "iteration", "steps": 400 * k, "success": 0.1 * k, "collision": 0.5,
+              "return_per_leg": -5.0 + k, "speed_mps": 0.3} for k in (1, 2)]
+    lines.append({"event": "select", "steps": 800, "success": 0.2, "collision_pedestrian": 0.3,
+                  "collision_static": 0.1, "speed_mps": 0.35})
+    (tmp_path / "a1-rc" / "log.jsonl").write_text("\n".join(map(json.dumps, lines)) + "\n")
+    c = training_curves(tmp_path)
+    assert c["a1-rc rollouts"]["return"] == [(400.0, -4.0), (800.0, -3.0)]
+    assert c["a1-rc selection"]["success"] == [(800.0, 0.2)]
