@@ -21,7 +21,7 @@ need them):
 - :mod:`~navkit.learning.weights`: the shipped weights and their manifest;
 - :mod:`~navkit.learning.bench`: inference and environment throughput.
 
-The planners ``drlvo``, ``drl`` and ``cnn`` live in :mod:`navkit.planners.learned`.
+The planners ``drlvo``, ``drl`` and ``cnn`` live in :mod:`navkit.learning.policies`.
 """
 
 from __future__ import annotations
