@@ -250,6 +250,16 @@ def test_a_pickled_a1_file_is_refused_without_running_it(tmp_path, capsys):
 # --------------------------------------------------------------------------- planners
 
 
+@pytest.mark.parametrize("kind", ["a1-rd", "a1-rc"])
+def test_planners_pass_the_conformance_check(kind, a1_weights):
+    from navkit.planners.base import get_planner
+    from navkit.testing import check_planner
+
+    path = str(a1_weights(kind))
+    check_planner(get_planner(kind), {"weights": path})
+    check_planner(get_planner(kind), {"weights": path, "sample": True})
+
+
 def test_planner_decides_at_10_hz_and_holds_between(a1_weights, observation):
     from navkit.planners.base import get_planner
     from navkit.robot import TURTLEBOT2
