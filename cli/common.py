@@ -98,6 +98,40 @@ class ProgressLine:
             print(self.line(), file=self.stream, flush=True)
 
 
+class StageProgress:
+    """Progress of a job in stages (``render``: the legs replayed, then the frames drawn;
+    ``sim``: the steps, then the frames), called as ``(stage, done, total)``: a bar per stage
+    on a terminal, otherwise a :class:`ProgressLine` every ``interval_s`` seconds."""
+
+    def __init__(self, interval_s: float = 10.0) -> None:
+        self.interval_s = interval_s
+        self.stage: str | None = None
+        self.done = 0
+        self.bar: Any = None
+        self.line: ProgressLine | None = None
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if stage != self.stage:
+            self.close()
+            self.stage, self.done = stage, 0
+            if sys.stderr.isatty():
+                self.bar = typer.progressbar(length=total, label=stage, file=sys.stderr,
+                                             show_eta=True, show_pos=True)
+                self.bar.__enter__()
+            else:
+                self.line = ProgressLine(total, stage, self.interval_s)
+        step, self.done = done - self.done, done
+        if self.bar is not None:
+            self.bar.update(step)
+        elif self.line is not None:
+            self.line.update(step)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+        self.bar = self.line = None
+
+
 def _duration(s: float) -> str:
     s = int(round(s))
     if s < 60:

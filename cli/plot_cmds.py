@@ -3,13 +3,11 @@ animation of one stored leg, re-simulated)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-from typing import Any
 
 import typer
 
-from navkit.cli.common import ProgressLine, choose, fail
+from navkit.cli.common import StageProgress, choose, fail
 from navkit.cli.results import STORE_HELP, guard, note, open_store, progress_interval
 
 plot_app = typer.Typer(no_args_is_help=True, help="Figures from stored runs.")
@@ -66,39 +64,6 @@ def plot_trajectories(run: str = typer.Argument(..., help="run id or label"),
     note(f"wrote {out} ({n} legs)")
 
 
-class _RenderProgress:
-    """``navkit render``'s progress on stderr, stage after stage (the trial's legs replayed,
-    then the frames drawn): a bar per stage on a terminal, otherwise a :class:`ProgressLine`
-    every ``$NAVKIT_PROGRESS_S`` seconds (done/total, rate, time left), as ``eval`` does."""
-
-    def __init__(self) -> None:
-        self.stage: str | None = None
-        self.done = 0
-        self.bar: Any = None
-        self.line: ProgressLine | None = None
-
-    def __call__(self, stage: str, done: int, total: int) -> None:
-        if stage != self.stage:
-            self.close()
-            self.stage, self.done = stage, 0
-            if sys.stderr.isatty():
-                self.bar = typer.progressbar(length=total, label=stage, file=sys.stderr,
-                                             show_eta=True, show_pos=True)
-                self.bar.__enter__()
-            else:
-                self.line = ProgressLine(total, stage, progress_interval())
-        step, self.done = done - self.done, done
-        if self.bar is not None:
-            self.bar.update(step)
-        elif self.line is not None:
-            self.line.update(step)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(None, None, None)
-        self.bar = self.line = None
-
-
 def render_cmd(run: str = typer.Argument(..., help="run id or label"),
                trial: int = typer.Option(0, "--trial", min=0),
                leg: int = typer.Option(0, "--leg", min=0),
@@ -118,7 +83,7 @@ def render_cmd(run: str = typer.Argument(..., help="run id or label"),
         asked = next((r.trials for r in guard(st.runs) if r.run_id == run_id), 0)
         if trial >= asked:
             fail([f"--trial {trial}: run {run_id} has trials 0..{asked - 1}"])
-        shown = _RenderProgress() if progress else None
+        shown = StageProgress(progress_interval()) if progress else None
         try:
             info = guard(lambda: render_stored_leg(st, run_id, trial, leg, out, every, shown))
         finally:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from navkit.cli.common import choose, fail, guarded, print_rows, world_name
+from navkit.cli.common import StageProgress, choose, fail, guarded, print_rows, world_name
 
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks (printed, never asserted).")
 
@@ -23,8 +23,11 @@ def sim(world: str = typer.Option("lobby", "--world", help="built-in world name 
         seed: int = typer.Option(0, "--seed", min=0),
         out: Path | None = typer.Option(None, "--out", help="animation to write (.gif or .mp4)"),
         every: int = typer.Option(2, "--every", min=1, help="draw every n-th step"),
+        progress: bool = typer.Option(True, "--progress/--no-progress",
+                                      help="progress of the steps and the frames on stderr"),
         ) -> None:
     """Run the crowd with the robot following its global path (no avoidance)."""
+    from navkit.cli.results import progress_interval
     from navkit.sim.autopilot import Autopilot
     from navkit.sim.engine import Simulation
     from navkit.world.catalog import load_world
@@ -35,11 +38,14 @@ def sim(world: str = typer.Option("lobby", "--world", help="built-in world name 
     pilot = Autopilot(simulation)
     frames = [snap]
     contacts = 0
+    shown = StageProgress(progress_interval()) if progress else None
     for k in range(steps):
         snap = simulation.step(*pilot.command(snap))
         contacts += len(snap.collisions)
         if out is not None and (k + 1) % every == 0:
             frames.append(snap)
+        if shown is not None:
+            shown("steps", k + 1, steps)
     typer.echo(f"{sc.name}: {simulation.n_peds} pedestrians, {steps} steps "
                f"({steps * simulation.dt:.1f} s), goals reached: {pilot.goal_index}, "
                f"robot contacts: {contacts}")
@@ -50,8 +56,10 @@ def sim(world: str = typer.Option("lobby", "--world", help="built-in world name 
 
         save_animation(simulation.static_map, frames, simulation.robot_spec.radius, out,
                        fps=max(1, round(1.0 / (simulation.dt * every))), path=pilot.path,
-                       title=f"{sc.name}, {simulation.n_peds} pedestrians")
+                       title=f"{sc.name}, {simulation.n_peds} pedestrians", progress=shown)
         typer.echo(f"wrote {out} ({len(frames)} frames)")
+    if shown is not None:
+        shown.close()
 
 
 def bench_sim(world: str = typer.Option("lobby", "--world"),

@@ -65,6 +65,19 @@ def test_sim_writes_an_animation(tmp_path):
     assert out.read_bytes()[:6] == b"GIF89a"
 
 
+def test_sim_prints_progress_of_its_steps_and_frames_without_a_terminal(tmp_path, monkeypatch):
+    monkeypatch.setenv("NAVKIT_PROGRESS_S", "0")
+    out = tmp_path / "sim.gif"
+    args = ["sim", "--world", "lobby", "--peds", "2", "--steps", "20", "--every", "5",
+            "--out", str(out)]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert "progress: 20/20 steps (100%)" in res.stderr
+    assert "progress: 5/5 frames (100%)" in res.stderr  # the first snapshot and every 5th step
+    quiet = runner.invoke(app, args + ["--no-progress"])
+    assert quiet.exit_code == 0 and "progress:" not in quiet.stderr
+
+
 def test_sim_rejects_other_formats(tmp_path):
     res = runner.invoke(app, ["sim", "--steps", "2", "--peds", "1",
                               "--out", str(tmp_path / "a.txt")])

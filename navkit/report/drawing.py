@@ -5,7 +5,7 @@ matplotlib is imported lazily inside each function so that importing navkit stay
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -156,8 +156,10 @@ def save_scenario_figure(scenario: Scenario, static_map: StaticMap, out: Path) -
 
 def save_animation(static_map: StaticMap, frames: Sequence[Snapshot], robot_radius: float,
                    out: Path, fps: int = 10, path: np.ndarray | None = None,
-                   title: str = "") -> None:
-    """Animate snapshots (robot, pedestrians with velocity arrows, lidar) into a GIF or MP4."""
+                   title: str = "",
+                   progress: Callable[[str, int, int], None] | None = None) -> None:
+    """Animate snapshots (robot, pedestrians with velocity arrows, lidar) into a GIF or MP4.
+    ``progress`` is told of each frame drawn, as ``("frames", done, total)``."""
     from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
     from matplotlib.patches import Circle
 
@@ -211,5 +213,6 @@ def save_animation(static_map: StaticMap, frames: Sequence[Snapshot], robot_radi
     anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
     out = Path(out)
     writer = FFMpegWriter(fps=fps) if out.suffix.lower() == ".mp4" else PillowWriter(fps=fps)
-    anim.save(str(out), writer=writer, dpi=80)
+    drawn = None if progress is None else (lambda k, n: progress("frames", k + 1, n))
+    anim.save(str(out), writer=writer, dpi=80, progress_callback=drawn)
     plt.close(fig)
