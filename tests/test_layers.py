@@ -140,12 +140,14 @@ def test_no_module_imports_a_higher_layer():
     assert not problems, "imports against the layer order:\n" + "\n".join(problems)
 
 
-def test_the_layers_cover_the_package_and_nothing_else():
+def test_every_floor_names_modules_that_exist():
+    """No stale entry in LAYERS (a module that moved away leaves none behind), and the walk
+    over the source folders found the package."""
     modules = package_modules()
     for _, prefixes in LAYERS:
         for prefix in prefixes:
             assert any(m == prefix or m.startswith(prefix + ".") for m in modules), prefix
-    assert len(modules) > 100
+    assert {"navkit.contract", "navkit.eval.protocol", "navkit.cli.main"} <= set(modules)
 
 
 @pytest.mark.parametrize("source", [
