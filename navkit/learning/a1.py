@@ -202,6 +202,22 @@ def command_of(kind: str, action: Any) -> tuple[float, float]:
     raise ValueError(f"unknown A1 kind {kind!r}; known: {', '.join(A1_KINDS)}")
 
 
+def action_of(kind: str, v: float, w: float, v_max: float, w_max: float) -> Any:
+    """The A1 action nearest a command (v [m/s], w [rad/s]) of a robot with limits
+    ``v_max``, ``w_max`` (a teacher's label): for ``a1-rd`` the index of the discrete action
+    whose command, clipped to those limits, is nearest in (v / v_max, w / w_max); for
+    ``a1-rc`` the a in [-1, 1]^2 that :func:`command_of` maps to it (clipped)."""
+    if kind == "a1-rd":
+        table = np.stack([np.clip(RD_ACTIONS[:, 0], 0.0, v_max),
+                          np.clip(RD_ACTIONS[:, 1], -w_max, w_max)], axis=1)
+        d = np.hypot((table[:, 0] - v) / v_max, (table[:, 1] - w) / w_max)
+        return int(np.argmin(d))
+    if kind == "a1-rc":
+        return np.clip(np.array([2.0 * v / RC_V_MAX - 1.0, w / RC_W_MAX], dtype=np.float32),
+                       -1.0, 1.0)
+    raise ValueError(f"unknown A1 kind {kind!r}; known: {', '.join(A1_KINDS)}")
+
+
 # --------------------------------------------------------------------------- reward
 
 
@@ -339,4 +355,4 @@ class A1Reward:
 
 __all__ = ["A1ObservationConfig", "A1Reward", "A1RewardConfig", "A1RewardTerms", "A1_KINDS",
            "DECISION_HZ", "RC_V_MAX", "RC_W_MAX", "RD_ACTIONS", "a1_observation",
-           "command_of", "path_waypoints", "scan_sectors"]
+           "action_of", "command_of", "path_waypoints", "scan_sectors"]

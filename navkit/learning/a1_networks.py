@@ -15,8 +15,8 @@ then 21 positions) -> flatten (1,344) -> FC 256 + ReLU -> concatenate the 16 way
   DRL-VO critic of :mod:`navkit.learning.ppo`) and cost little at this size.
 
 The module offers what :func:`navkit.learning.ppo.train_ppo` asks of a policy
-(``features``, ``policy_head``, ``log_prob``, ``critic_value``, ``critic_parameters``,
-``act_value``) and ``forward`` (the head's output) for deployment.
+(``features``, ``policy_head``, ``log_prob``, ``imitation_loss``, ``critic_value``,
+``critic_parameters``, ``act_value``) and ``forward`` (the head's output) for deployment.
 """
 
 from __future__ import annotations
@@ -115,6 +115,14 @@ class A1Network(nn.Module):
         logp = (-0.5 * ((actions - out) / log_std.exp()) ** 2 - log_std
                 - 0.5 * math.log(2 * math.pi)).sum(-1)
         return logp, (log_std + 0.5 * (1.0 + math.log(2 * math.pi))).sum(-1)
+
+    def imitation_loss(self, out: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        """The imitation term toward the teacher's actions: the cross-entropy of the logits
+        and the teacher's discrete action (RD), the squared distance of the means to its
+        normalised action (RC, as the DRL-VO policy's)."""
+        if self.discrete:
+            return nn.functional.cross_entropy(out, labels.long())
+        return ((out - labels) ** 2).sum(-1).mean()
 
     def critic_value(self, obs: torch.Tensor, feats: torch.Tensor) -> torch.Tensor:
         """Values (B,) from the critic's own encoder (``feats`` unused: not shared)."""

@@ -276,6 +276,11 @@ class ActorCritic(nn.Module):
         entropy = (log_std + 0.5 * (1.0 + math.log(2 * math.pi))).sum().expand(mean.shape[0])
         return logp, entropy
 
+    def imitation_loss(self, mean: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        """The imitation term: the squared distance of the means to the teacher's normalised
+        actions, summed over the two and averaged over the batch."""
+        return ((mean - labels) ** 2).sum(-1).mean()
+
     def critic_value(self, obs: torch.Tensor, feats: torch.Tensor) -> torch.Tensor:
         """Values (B,): the critic head on the policy's features, gradient stopped (value
         regression does not move the features the actor relies on)."""

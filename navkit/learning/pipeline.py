@@ -233,12 +233,14 @@ class PipelineConfig:
     a1_kinds: tuple[str, ...] = ("a1-rd", "a1-rc")
 
 
-#: PPO settings of the A1 stages (over PPOConfig's): from scratch, so no imitation term, no
-#: critic warm-up and a larger learning rate than the fine-tuning of DRL-VO; the reference's
-#: entropy bonus (0.003) and 4 epochs; smaller minibatches for the small network; the
-#: Gaussian of A1-RC starts at a standard deviation of 0.6 (of the action range [-1, 1]).
+#: PPO settings of the A1 stages (over PPOConfig's): from scratch, so no critic warm-up and a
+#: larger learning rate than the fine-tuning of DRL-VO; the imitation term toward the rvo
+#: teacher's nearest A1 action decays from 1 to 0.01 over the run (pure PPO stayed at no
+#: success for its first 30k steps, docs/learning.md); the reference's entropy bonus (0.003)
+#: and 4 epochs; smaller minibatches for the small network; the Gaussian of A1-RC starts at a
+#: standard deviation of 0.6 (of the action range [-1, 1]).
 A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
-                          "batch_size": 256, "bc_coef": 0.0, "bc_final": 0.0,
+                          "batch_size": 256, "bc_coef": 1.0, "bc_final": 0.01,
                           "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5}
 
 

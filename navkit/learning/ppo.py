@@ -35,9 +35,9 @@ place; three runs from a cloned policy collapsed within 5,000 steps here, docs/l
 
 The A1 baselines (``a1-rd``, ``a1-rc``; :mod:`navkit.learning.a1`) run the same loop from
 scratch: a freshly initialised :class:`~navkit.learning.a1_networks.A1Network`, decisions at
-10 Hz (the trials' ``control_hz``), the A1 reward, no teacher and no imitation term
-(``bc_coef`` 0), an entropy bonus (``ent_coef``) and no selection of the untrained start.
-The kind's :class:`_Family` says how its rollouts are recorded and read back.
+10 Hz (the trials' ``control_hz``), the A1 reward, the teacher's command as the nearest A1
+action for the imitation term (a cross-entropy for the discrete A1-RD), an entropy bonus
+(``ent_coef``) and no selection of the untrained start (:class:`A1RolloutPlanner`).
 
 Everything is resumable: ``state.json`` and weights-only torch state dicts per iteration.
 """
@@ -60,6 +60,7 @@ from navkit.learning.a1 import (
     A1ObservationConfig,
     A1Reward,
     a1_observation,
+    action_of,
     command_of,
 )
 from navkit.learning.a1_env import at_decision_rate
@@ -183,12 +184,14 @@ class RolloutPlanner(Planner):
 
 class A1RolloutPlanner(Planner):
     """Samples an A1 policy (the categorical of ``a1-rd``, the Gaussian of ``a1-rc``) and
-    records each decision's observation, action, log-probability, commanded speed and the A1
-    reward of the transition it ends. Not registered."""
+    records each decision's observation, action, log-probability, commanded speed, the
+    teacher's command as the nearest A1 action (:func:`~navkit.learning.a1.action_of`) and
+    the A1 reward of the transition it ends. Not registered."""
 
-    def __init__(self, model: Any, kind: str, seed: int):
+    def __init__(self, model: Any, kind: str, teacher: Planner, seed: int):
         super().__init__()
-        self.model, self.kind = model, kind
+        self.model, self.kind, self.teacher = model, kind, teacher
+        self.labels: list[Any] = []
         self.rng = np.random.default_rng(seed)
         self.observation = A1ObservationConfig()
         self.reward = A1Reward(observation=self.observation)
@@ -201,9 +204,16 @@ class A1RolloutPlanner(Planner):
         self.dones: list[bool] = []
         self.speeds: list[float] = []
 
+    def reset(self, robot: Any, goal: np.ndarray, *, seed: int | None = None) -> None:
+        super().reset(robot, goal, seed=seed)
+        self.teacher.reset(robot, goal, seed=seed)
+
     def act(self, obs: Any) -> Command:
         import torch
 
+        label = self.teacher.act(obs)
+        self.labels.append(action_of(self.kind, label.v, label.w, obs.robot.v_max,
+                                     obs.robot.w_max))
         if self.reward.started:
             self.rewards.append(self.reward.step(obs).total)
             self.dones.append(False)
@@ -261,13 +271,14 @@ def _rollout(job: tuple[str, Any, str, str]) -> dict[str, Any]:
     model, _, _ = load_policy(weights, check_manifest=False)
     rec: Any
     if kind in A1_KINDS:
-        rec = A1RolloutPlanner(model, kind, spec.seed)
+        rec = A1RolloutPlanner(model, kind, resolve_planner(TEACHER)(), spec.seed)
         result = run_trial(at_decision_rate(trial_task(spec)), planner=rec,
                            on_leg=rec.end_leg)
         n = len(rec.actions)
+        as_actions = ((lambda a: np.asarray(a, np.int64)) if model.discrete
+                      else (lambda a: np.asarray(a, np.float32).reshape(-1, 2)))
         arrays = {"obs": np.asarray(rec.obs, np.float32).reshape(n, -1),
-                  "taken": (np.asarray(rec.actions, np.int64) if model.discrete
-                            else np.asarray(rec.actions, np.float32).reshape(-1, 2))}
+                  "taken": as_actions(rec.actions), "label": as_actions(rec.labels)}
     else:
         log_std = model.log_std.detach().numpy().copy()
         reward = protocol_reward_config(kind == "drlvo")
@@ -284,13 +295,13 @@ def _rollout(job: tuple[str, Any, str, str]) -> dict[str, Any]:
 
 
 def _batches(kind: str, parts: list[dict[str, np.ndarray]]
-             ) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray | None]:
-    """(the network inputs of sample indices, the teacher's labels or None) of the rollout
-    files' arrays: DRL-VO features rebuilt from their compact storage, A1 observations as
+             ) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray]:
+    """(the network inputs of sample indices, the teacher's labels) of the rollout files'
+    arrays: DRL-VO features rebuilt from their compact storage, A1 observations as
     recorded."""
     if kind in A1_KINDS:
         obs = np.concatenate([p["obs"] for p in parts])
-        return (lambda idx: obs[idx]), None
+        return (lambda idx: obs[idx]), np.concatenate([p["label"] for p in parts])
     ds = DemoSet.merge(parts)
     return (lambda idx: ds.batch(idx)[0]), ds.action
 
@@ -521,7 +532,7 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], 
                                                    1 + cfg.clip_range) * a).mean()
             loss = pg
             if labels_t is not None:
-                bc_loss = ((out - labels_t[it]) ** 2).sum(-1).mean()
+                bc_loss = actor.imitation_loss(out, labels_t[it])
                 loss = pg + bc * bc_loss
                 bcs.append(bc_loss.item())
             if cfg.ent_coef > 0:

@@ -102,6 +102,17 @@ def test_discrete_actions_are_the_references_table():
         command_of("a1-rd", 6)
 
 
+def test_a_teachers_command_becomes_the_nearest_a1_action():
+    from navkit.learning.a1 import action_of
+
+    assert action_of("a1-rd", 0.45, 0.05, 0.5, 2.0) == 1      # straight
+    assert action_of("a1-rd", 0.4, 0.7, 0.5, 2.0) == 3        # arc left (0.5, 0.6)
+    assert action_of("a1-rd", 0.0, -1.5, 0.5, 2.0) == 0       # turn right
+    assert action_of("a1-rd", 0.02, 0.0, 0.5, 2.0) == 5       # stop
+    a = action_of("a1-rc", 0.25, 0.9, 0.5, 2.0)
+    assert np.allclose(a, [0.0, 1.0]) and command_of("a1-rc", a) == (0.25, 0.5)
+
+
 def test_continuous_actions_map_onto_the_rc_limits():
     assert command_of("a1-rc", [-1.0, -1.0]) == (0.0, -0.5)
     assert command_of("a1-rc", [1.0, 1.0]) == (0.5, 0.5)
@@ -325,7 +336,7 @@ def test_tiny_a1_training_resumes_and_ships(tmp_path):
     first = stage_a1(out, "a1-rd", PipelineConfig(imitation=imitation,
                                                   a1_ppo=small | {"total_steps": 1}),
                      command="navkit train a1-rd (test)")
-    assert first["iterations"] == 1 and first["config"]["bc_coef"] == 0.0
+    assert first["iterations"] == 1 and first["config"]["bc_coef"] == A1_PPO["bc_coef"]
     assert first["config"]["lr"] == A1_PPO["lr"] and first["init"] == "scratch"
     (out / "a1-rd" / "summary.json").unlink()  # a larger budget: the stage goes on
     more = stage_a1(out, "a1-rd", PipelineConfig(imitation=imitation,
@@ -335,7 +346,8 @@ def test_tiny_a1_training_resumes_and_ships(tmp_path):
     log = [json.loads(x) for x in (out / "a1-rd" / "log.jsonl").read_text().splitlines()]
     its = [r for r in log if r["event"] == "iteration"]
     assert [r["iteration"] for r in its] == [0, 1]
-    assert all(r["env_steps_per_s"] > 0 and r["bc_loss"] == 0.0 for r in its)
+    assert all(r["env_steps_per_s"] > 0 and r["bc_loss"] > 0.0 for r in its)
+    assert its[1]["bc_coef"] < its[0]["bc_coef"] == A1_PPO["bc_coef"]  # it decays
     assert [r["steps"] for r in log if r["event"] == "select"] == [r["steps"] for r in its]
     shipped = ship(out, ("a1-rd",), dest=tmp_path / "weights")
     assert [p.name for p in shipped] == ["a1-rd-cnn1d.pt"]
