@@ -20,7 +20,7 @@ def _tiny(workers: int = 1):
                                 workers=workers)
     ppo = {"total_steps": 200, "legs_per_trial": 1, "trials_per_iter": 1, "select_every": 1,
            "critic_warmup_iters": 1, "batch_size": 64}
-    return PipelineConfig(imitation=imitation, ppo=ppo, kinds=("drlvo",))
+    return PipelineConfig(imitation=imitation, ppo=ppo, kinds=("drlvo",), a1_kinds=())
 
 
 @pytest.mark.slow
