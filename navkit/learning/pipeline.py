@@ -237,11 +237,14 @@ class PipelineConfig:
 #: larger learning rate than the fine-tuning of DRL-VO; the imitation term toward the rvo
 #: teacher's nearest A1 action decays from 1 to 0.01 over the run (pure PPO stayed at no
 #: success for its first 30k steps, docs/learning.md); the reference's entropy bonus (0.003)
-#: and 4 epochs; smaller minibatches for the small network; the Gaussian of A1-RC starts at a
-#: standard deviation of 0.6 (of the action range [-1, 1]).
+#: and 4 epochs; smaller minibatches for the small network; the KL stop at 0.5 only (at 0.03
+#: it ended every epoch of the first iterations, where the imitation term moves an untrained
+#: policy far); the Gaussian of A1-RC starts at a standard deviation of 0.6 (of the action
+#: range [-1, 1]).
 A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
                           "batch_size": 256, "bc_coef": 1.0, "bc_final": 0.01,
-                          "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5}
+                          "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5,
+                          "target_kl": 0.5}
 
 
 def stage_a1(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress,
