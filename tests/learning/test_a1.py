@@ -145,6 +145,9 @@ def test_network_shapes(kind, width):
         assert float(entropy.max().detach()) <= math.log(6) + 1e-6
     actor_ids = {id(p) for p in net.encoder.parameters()}
     assert not actor_ids & {id(p) for p in net.critic_parameters()}  # a critic of its own
+    critic = sum(p.numel() for p in net.critic_parameters())
+    actor = sum(p.numel() for p in net.parameters()) - critic
+    assert (actor, critic) == ({"a1-rd": 386_438, "a1-rc": 385_924}[kind], 385_793)  # the docs
 
 
 # --------------------------------------------------------------------------- reward
