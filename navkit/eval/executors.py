@@ -76,10 +76,28 @@ _QUEUE: Any = None
 _PARENT = 0
 
 
-def _init_worker(q: Any) -> None:
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent ends (``PR_SET_PDEATHSIG``); a no-op
+    where prctl is not available."""
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _init_worker(q: Any, parent: int) -> None:
     global _QUEUE, _PARENT
     _QUEUE = q
-    _PARENT = os.getppid()
+    _PARENT = parent
+    # a worker forked while the parent was being interrupted may never be known to the pool,
+    # which then cannot stop it: it dies with its parent instead, also if that already happened
+    _die_with_parent()
+    if os.getppid() != parent:
+        os._exit(0)
     # the parent handles Ctrl-C and stops the workers; SIGTERM must kill a worker even when
     # the parent's handler (SIGTERM -> KeyboardInterrupt) was inherited through fork
     import signal
@@ -155,8 +173,9 @@ class ProcessExecutor:
         started: set[tuple[str, int]] = set()
         died: list[TrialTask] = []
         unstarted: list[TrialTask] = []
+        before = set(mp.active_children())
         pool = ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=ctx,
-                                   initializer=_init_worker, initargs=(q,))
+                                   initializer=_init_worker, initargs=(q, os.getpid()))
         futures: dict[Any, TrialTask] = {}
         broken = False
         try:
@@ -182,7 +201,7 @@ class ProcessExecutor:
         except BaseException:
             # stop the workers first; the pool then fails the pending futures itself (cancelling
             # them here races with its management thread)
-            _terminate(pool)
+            _terminate(pool, before)
             try:
                 pool.shutdown(wait=True)
             except Exception:  # noqa: BLE001
@@ -209,11 +228,15 @@ class ProcessExecutor:
                 handle(Event("leg", key, leg=msg[2]))
 
 
-def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Stop the pool's worker processes now. SIGKILL, not SIGTERM: a worker holds nothing to
-    save (its finished legs are already sent), and one forked just as the signal arrived still
-    carries the parent's handler, which ignores a second signal (see navkit.eval.interrupts)."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())
+def _terminate(pool: ProcessPoolExecutor, before: set[Any]) -> None:
+    """Stop the pool's worker processes now: those it knows, and every child process started
+    since ``before`` (the children alive when the pool was made; a worker forked as the
+    interrupt arrived may not be in the pool's table yet). SIGKILL, not SIGTERM: a worker
+    holds nothing to save (its finished legs are already sent), and one forked just as the
+    signal arrived still carries the parent's handler, which ignores a second signal (see
+    navkit.eval.interrupts)."""
+    known = list((getattr(pool, "_processes", None) or {}).values())
+    procs = known + [p for p in mp.active_children() if p not in before and p not in known]
     for p in procs:
         try:
             p.kill()
