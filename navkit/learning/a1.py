@@ -80,7 +80,7 @@ A1_KINDS = ("a1-rd", "a1-rc")
 #: The reference's discrete actions (v [m/s], w [rad/s]), in its order.
 RD_ACTIONS = np.array([[0.0, -1.2], [0.8, 0.0], [0.0, 1.2], [0.8, 0.6], [0.8, -0.6],
                        [0.0, 0.0]])
-#: A1-RC's continuous limits: v in [0, RC_V_MAX] [m/s], w in [-RC_W_MAX, RC_W_MAX] [rad/s].
+#: A1-RC's continuous limits: v from 0 to RC_V_MAX [m/s], |w| up to RC_W_MAX [rad/s].
 RC_V_MAX = 0.5
 RC_W_MAX = 0.5
 #: Decision rate of both baselines [Hz].
@@ -101,7 +101,7 @@ class A1ObservationConfig:
     waypoint_spacing: float = 1.0
     """path length between waypoints [m] (8 m of path ahead; the training legs are 4-7 m)"""
     waypoint_scale: float = 8.0
-    """waypoint coordinates are divided by this and clipped to [-1, 1] [m]"""
+    """waypoint coordinates are divided by this (then clipped to +-1) [m]"""
 
     def __post_init__(self) -> None:
         if self.sectors < 4 or self.waypoints < 1:
