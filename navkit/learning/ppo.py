@@ -277,7 +277,7 @@ def _rollout(job: tuple[str, Any, str, str]) -> dict[str, Any]:
         n = len(rec.actions)
         as_actions = ((lambda a: np.asarray(a, np.int64)) if model.discrete
                       else (lambda a: np.asarray(a, np.float32).reshape(-1, 2)))
-        arrays = {"obs": np.asarray(rec.obs, np.float32).reshape(n, -1),
+        arrays = {"obs": np.asarray(rec.obs, np.float32).reshape(n, rec.observation.size),
                   "taken": as_actions(rec.actions), "label": as_actions(rec.labels)}
     else:
         log_std = model.log_std.detach().numpy().copy()

@@ -373,3 +373,46 @@ def test_training_curves_of_an_a1_only_folder_count_from_zero(tmp_path):
     c = training_curves(tmp_path)
     assert c["a1-rc rollouts"]["return"] == [(400.0, -4.0), (800.0, -3.0)]
     assert c["a1-rc selection"]["success"] == [(800.0, 0.2)]
+
+
+def test_every_paper_method_has_a_planner_that_builds_with_its_defaults():
+    """navkit reproduce lays out the paper's six methods: each maps to a registered planner
+    that constructs with its defaults (the learned ones from their shipped weights)."""
+    from navkit.eval.paper import METHOD_NAMES
+    from navkit.planners.base import get_planner
+
+    assert set(METHOD_NAMES) == {"DWA", "CNN", "A1-RD", "A1-RC", "DRL", "DRL-VO"}
+    for name in METHOD_NAMES.values():
+        get_planner(name)().close()
+
+
+def test_the_densities_table_carries_the_a1_rows_beside_the_papers():
+    from navkit.report.reproduce import comparison_table
+
+    ours = [{"planner": k, "world": "lobby", "peds": 35, "success_rate": 0.5,
+             "success_ci_low": 0.4, "success_ci_high": 0.6, "avg_time_s": 20.0,
+             "avg_length_m": 6.0, "avg_speed_mps": 0.3} for k in ("a1-rd", "a1-rc")]
+    table = comparison_table(ours, "densities")
+    head = table.splitlines()[0]
+    assert "a1-rd (navkit)" in head and "A1-RD (paper)" in head and "A1-RC (paper)" in head
+    row = next(line for line in table.splitlines() if line.startswith("| lobby | 35 |"))
+    assert "0.50 [0.40, 0.60]" in row and "0.86" in row and "0.77" in row  # the paper's
+
+
+def test_a_rollout_trial_that_fails_before_any_decision_gives_empty_arrays(
+        a1_weights, tmp_path, monkeypatch):
+    """A training trial can fail at its start (a generated floor with no room to place its
+    crowd): its rollout file is empty, the iteration goes on."""
+    import navkit.eval.protocol as protocol
+    from navkit.learning import ppo
+    from navkit.learning.imitation import TrialSpec
+
+    monkeypatch.setattr(protocol, "run_trial", lambda task, **kw: protocol.TrialResult(
+        0, [], 0.0, "trial failed: ValueError: crowd: no free place"))
+    out = tmp_path / "r.npz"
+    res = ppo._rollout((str(a1_weights("a1-rd")), TrialSpec("lobby", 2, 1, 5), "a1-rd",
+                        str(out)))
+    data = np.load(out)
+    assert res["steps"] == 0 and res["error"].startswith("trial failed")
+    assert data["obs"].shape == (0, 106) and data["taken"].shape == (0,)
+    assert data["label"].shape == (0,) and data["reward"].shape == (0,)
