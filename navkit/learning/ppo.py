@@ -263,17 +263,26 @@ def _rollout(job: tuple[str, Any, str, str]) -> dict[str, Any]:
     """Worker: one protocol trial with the policy in ``weights`` -> transitions file."""
     import torch
 
-    from navkit.eval.protocol import resolve_planner, run_trial
+    from navkit.eval.protocol import TrialResult, resolve_planner, run_trial
     from navkit.learning.policies import load_policy
 
     weights, spec, kind, out = job
     torch.set_num_threads(1)
     model, _, _ = load_policy(weights, check_manifest=False)
+    try:
+        task = trial_task(spec)
+    except ValueError as exc:  # a generated floor that cannot be built: an empty trial
+        task, built = None, f"world {spec.world!r} cannot be built: {exc}"
+
+    def run(rec: Any, task: Any) -> Any:
+        if task is None:
+            return TrialResult(0, [], 0.0, built)
+        return run_trial(task, planner=rec, on_leg=rec.end_leg)
+
     rec: Any
     if kind in A1_KINDS:
         rec = A1RolloutPlanner(model, kind, resolve_planner(TEACHER)(), spec.seed)
-        result = run_trial(at_decision_rate(trial_task(spec)), planner=rec,
-                           on_leg=rec.end_leg)
+        result = run(rec, at_decision_rate(task) if task is not None else None)
         n = len(rec.actions)
         as_actions = ((lambda a: np.asarray(a, np.int64)) if model.discrete
                       else (lambda a: np.asarray(a, np.float32).reshape(-1, 2)))
@@ -283,7 +292,7 @@ def _rollout(job: tuple[str, Any, str, str]) -> dict[str, Any]:
         log_std = model.log_std.detach().numpy().copy()
         reward = protocol_reward_config(kind == "drlvo")
         rec = RolloutPlanner(model, log_std, resolve_planner(TEACHER)(), spec.seed, reward)
-        result = run_trial(trial_task(spec), planner=rec, on_leg=rec.end_leg)
+        result = run(rec, task)
         n = len(rec.actions)
         arrays = rec.buffer.arrays() | {
             "taken": np.asarray(rec.actions, np.float32).reshape(-1, 2)}

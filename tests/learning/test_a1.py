@@ -420,3 +420,21 @@ def test_a_rollout_trial_that_fails_before_any_decision_gives_empty_arrays(
     assert res["steps"] == 0 and res["error"].startswith("trial failed")
     assert data["obs"].shape == (0, 106) and data["taken"].shape == (0,)
     assert data["label"].shape == (0,) and data["reward"].shape == (0,)
+
+
+@pytest.mark.parametrize("kind", ["a1-rc", "drlvo"])
+def test_a_rollout_trial_whose_world_cannot_be_built_is_an_empty_trial(
+        kind, a1_weights, weights_file, tmp_path, monkeypatch):
+    from navkit.learning import ppo
+    from navkit.learning.imitation import TrialSpec
+
+    def broken(spec):
+        raise ValueError("high - low < 0")
+
+    monkeypatch.setattr(ppo, "trial_task", broken)
+    weights = a1_weights(kind) if kind == "a1-rc" else weights_file("drlvo", "cpu")
+    res = ppo._rollout((str(weights), TrialSpec("office-7", 20, 10, 5), kind,
+                        str(tmp_path / "r.npz")))
+    assert res["steps"] == 0 and res["legs"] == []
+    assert res["error"] == "world 'office-7' cannot be built: high - low < 0"
+    assert np.load(tmp_path / "r.npz")["reward"].shape == (0,)
