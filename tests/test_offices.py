@@ -21,7 +21,8 @@ def test_a_floor_is_deterministic_in_its_index_and_differs_between_indices():
     assert office_scenario(7).world != office_scenario(8).world
 
 
-@pytest.mark.parametrize("index", range(0, 40, 3))
+@pytest.mark.parametrize("index", [*range(0, 40, 3), 2000152])  # 2000152: the band was
+# drawn taller than the floor leaves beside two rows of rooms
 def test_every_floor_is_sound_and_has_doors_of_the_stated_widths(index):
     sc = office_scenario(index)
     assert semantic_problems(sc) == []

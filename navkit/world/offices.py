@@ -92,6 +92,7 @@ def office_scenario(name_or_index: str | int) -> Scenario:
     width, height = float(rng.uniform(16.0, 26.0)), float(rng.uniform(14.0, 22.0))
     corridor = rng.random() < 0.4
     band = float(rng.uniform(2.2, 3.2) if corridor else rng.uniform(4.0, 8.0))
+    band = min(band, height - 2 * ROOM_DEPTH_MIN_M)  # rooms on both sides keep their depth
     y0 = float(rng.uniform(ROOM_DEPTH_MIN_M, height - band - ROOM_DEPTH_MIN_M))
     y1 = y0 + band
     yc = (y0 + y1) / 2
