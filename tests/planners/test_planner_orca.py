@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from navkit.contract import TURTLEBOT2
@@ -43,6 +43,7 @@ def test_head_on_static_obstacle_known_line() -> None:
 @settings(max_examples=200, deadline=None)
 @given(st.floats(-4, 4), st.floats(-4, 4), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5),
        st.floats(0.2, 1.0), st.floats(0.5, 5.0))
+@example(1.0, 0.3868053253448136, 0.0, 0.4375, 1.0, 1.0)  # v on the cut-off arc: u = 0
 def test_full_responsibility_half_plane_excludes_the_truncated_vo(px, py, vx, vy, r, tau):
     p = np.array([px, py])
     assume(np.hypot(px, py) > r + 0.05)
@@ -60,7 +61,7 @@ def test_full_responsibility_half_plane_excludes_the_truncated_vo(px, py, vx, vy
     # and u is the smallest change of velocity that leaves the VO (brute force on a ring)
     v = np.array([vx, vy])
     u_len = np.hypot(*(q - v))
-    if _in_vo(p, v, r, tau):
+    if _in_vo(p, v, r, tau) and u_len > 1e-9:  # (u = 0: v lies on the VO's boundary)
         ang = np.linspace(0, 2 * np.pi, 720, endpoint=False)
         ring = v + (u_len * 0.98) * np.stack([np.cos(ang), np.sin(ang)], axis=1)
         assert all(_in_vo(p, c, r, tau) for c in ring)
