@@ -379,15 +379,11 @@ def test_every_paper_method_has_a_planner_that_builds_with_its_defaults():
     """navkit reproduce lays out the paper's six methods: each maps to a registered planner
     that constructs with its defaults (the learned ones from their shipped weights)."""
     from navkit.eval.paper import METHOD_NAMES
-    from navkit.learning.policies import WeightsError
     from navkit.planners.base import get_planner
 
     assert set(METHOD_NAMES) == {"DWA", "CNN", "A1-RD", "A1-RC", "DRL", "DRL-VO"}
     for name in METHOD_NAMES.values():
-        try:
-            get_planner(name)().close()
-        except WeightsError as exc:  # the A1 weights are not shipped yet: one clear line
-            assert name in ("a1-rd", "a1-rc") and "not found" in str(exc), (name, exc)
+        get_planner(name)().close()
 
 
 def test_the_densities_table_carries_the_a1_rows_beside_the_papers():
