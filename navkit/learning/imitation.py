@@ -317,6 +317,30 @@ class FitConfig:
     weight_decay: float = 1e-4
     val_share: float = 0.05
     seed: int = 0
+    stop_weight: float = 3.0
+    """weight of a sample whose label stops the robot (normalised speed below
+    ``STOP_LABEL``, i.e. under 0.125 m/s) against 1 for every other sample; 1 is the plain
+    MSE (docs/learning.md, "The brake-weighted imitation loss")"""
+
+
+#: Normalised speed labels below this (a0 = -0.5, v < 0.125 m/s at v_scale 0.5) are "stop".
+STOP_LABEL = -0.5
+
+
+def label_weights(labels: Any, stop_weight: float) -> Any:
+    """Per-sample weights (B,) of the imitation loss for normalised labels (B, 2): a label
+    with speed below :data:`STOP_LABEL` weighs ``stop_weight``, every other 1. The teacher
+    stops in about 13 % of its decisions and drives at full speed in about 60 %; with equal
+    weights the regression of that two-peaked speed kept the learner rolling at 0.17 m/s on
+    average where the teacher stopped."""
+    return 1.0 + (stop_weight - 1.0) * (labels[:, 0] < STOP_LABEL).to(labels.dtype)
+
+
+def weighted_mse(pred: Any, labels: Any, stop_weight: float) -> Any:
+    """The imitation loss: the mean over samples of ``label_weights * |pred - labels|^2 / 2``
+    (``stop_weight`` 1: the plain MSE over both action components)."""
+    w = label_weights(labels, stop_weight)
+    return (w * ((pred - labels) ** 2).sum(dim=1)).mean() / 2
 
 
 def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
@@ -366,7 +390,8 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
             for g in opt.param_groups:
                 g["lr"] = lr
             x, y = ds.batch(perm[b * cfg.batch_size:(b + 1) * cfg.batch_size])
-            loss = ((model(torch.from_numpy(x)) - torch.from_numpy(y)) ** 2).mean()
+            loss = weighted_mse(model(torch.from_numpy(x)), torch.from_numpy(y),
+                                cfg.stop_weight)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -438,8 +463,8 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
     return (a["success"], -a["collision_static"]) > (b["success"], -b["collision_static"])
 
 
-__all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "TEACHER", "TRAIN_SEED",
-           "TRAIN_WORLDS", "TrialSpec", "append_log", "better", "collect", "fit_policy",
-           "load_state", "no_progress",
-           "protocol_score",
-           "random_goal_sequence", "shard_files", "training_trials", "trial_task"]
+__all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "STOP_LABEL", "TEACHER",
+           "TRAIN_SEED", "TRAIN_WORLDS", "TrialSpec", "append_log", "better", "collect",
+           "fit_policy", "label_weights", "load_state", "no_progress", "protocol_score",
+           "random_goal_sequence", "shard_files", "training_trials", "trial_task",
+           "weighted_mse"]

@@ -65,8 +65,9 @@ class ImitationConfig:
     """the teacher's share of the legs in the first rounds; 0 after them"""
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
-    select_trials: int = 2
-    """selection trials at lobby 35"""
+    select_trials: int = 4
+    """selection trials at lobby 35 (100 legs: a standard error of about 0.04; 50 legs, the
+    earlier default, about 0.06, more than the differences between rounds)"""
     select_goals: int = 25
     """legs of a selection trial (the lobby's goal sequence)"""
     workers: int = 2
