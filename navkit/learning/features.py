@@ -19,10 +19,12 @@ Three parts, each scaled to [-1, 1]:
   edges x = 20 or y = -10 fall in the last row / column). A tracked pedestrian's cell holds its
   velocity (robot frame) divided by ``velocity_scale`` = 2 m/s, clipped to [-1, 1].
 - **sub-goal** (2,): the pure-pursuit point of the global path (``Observation.subgoal``, 2 m
-  lookahead) divided by ``lookahead``, clipped to [-1, 1]. With ``subgoal="visible"`` (the
-  default since session 5; files trained before read as ``"pursuit"``) it is first pulled
-  back along the path to the farthest point the robot's disc can reach in a straight line
-  (:func:`visible_subgoal`).
+  lookahead) divided by ``lookahead``, clipped to [-1, 1]. With ``subgoal="visible"`` it is
+  first pulled back along the path to the farthest point the robot's disc can reach in a
+  straight line (:func:`visible_subgoal`). The default, and what the training stages record,
+  is the paper's ``"pursuit"``: policies trained on ``visible`` scored worse (docs/learning.md,
+  "A run trained on the visible sub-goal"); the learned planners deploy with ``visible``
+  (their ``subgoal`` parameter).
 
 Documented choices where the original implementation (its ROS nodes) differs or is silent:
 
@@ -90,7 +92,7 @@ class FeatureConfig:
     """which pedestrian a shared grid cell holds"""
     lookahead: float = 2.0
     """the sub-goal is divided by this [m] (BARN: 1 m)"""
-    subgoal: Literal["pursuit", "visible"] = "visible"
+    subgoal: Literal["pursuit", "visible"] = "pursuit"
     """``pursuit``: the path's pure-pursuit point as given; ``visible``: pulled back along the
     path until the straight segment to it is free for the robot (:func:`visible_subgoal`)"""
 

@@ -103,7 +103,10 @@ class PPOConfig:
     select_trials: int = 2
     select_goals: int = 25
     workers: int = 2
-    threads: int = 1
+    threads: int = 2
+    """torch threads of the update, which runs while the rollout workers are idle: on two
+    cores 363-414 environment steps/s over rollout and update against 299-329 with one
+    (docs/learning.md, Benchmarks)"""
     seed: int = 0
     time_budget_s: float | None = None
 

@@ -163,7 +163,7 @@ def test_visible_subgoal_does_not_cut_the_corner_of_a_door_post(observation):
     """A wall ends at (1, 0.5); the path goes up past its end, then east. The 2 m pursuit
     point lies behind the post (the straight line to it passes 5 cm from the corner); the
     visible sub-goal is an earlier path point that the robot's disc reaches in a line."""
-    from navkit.learning.features import DEFAULT, drlvo_features, visible_subgoal
+    from navkit.learning.features import DEFAULT, FeatureConfig, drlvo_features, visible_subgoal
 
     wall = np.array([[1.0, -5.0, 1.0, 0.5]])
     path = np.vstack([np.linspace((0.0, 0.0), (0.0, 1.0), 11),
@@ -178,8 +178,11 @@ def test_visible_subgoal_does_not_cut_the_corner_of_a_door_post(observation):
     corner_gap = np.hypot(t[:, 0] - 1.0, t[:, 1] - 0.5).min()
     assert corner_gap >= obs.robot.radius - 0.1  # the grid's 0.1 m cells
     assert np.hypot(*sub) > 0.5  # still ahead, not the robot's own position
-    got = drlvo_features(obs, DEFAULT).goal
-    assert np.allclose(got, np.clip(sub / DEFAULT.lookahead, -1, 1), atol=1e-6)
+    visible = FeatureConfig(subgoal="visible")
+    got = drlvo_features(obs, visible).goal
+    assert np.allclose(got, np.clip(sub / visible.lookahead, -1, 1), atol=1e-6)
+    paper = drlvo_features(obs, DEFAULT).goal  # the default is the paper's pursuit point
+    assert np.allclose(paper, np.clip(obs.subgoal / DEFAULT.lookahead, -1, 1), atol=1e-6)
 
 
 def test_feature_files_from_before_the_subgoal_key_read_as_pursuit():
@@ -188,6 +191,6 @@ def test_feature_files_from_before_the_subgoal_key_read_as_pursuit():
     old = FeatureConfig().to_dict()
     del old["subgoal"]
     assert FeatureConfig.from_dict(old).subgoal == "pursuit"
-    assert FeatureConfig().subgoal == "visible"
+    assert FeatureConfig().subgoal == "pursuit"
     with pytest.raises(ValueError, match="subgoal"):
         FeatureConfig(subgoal="nearest")
