@@ -88,6 +88,11 @@ _WORKERS = typer.Option(2, "--workers", min=1, help="processes for the trials")
 _NETWORK = typer.Option("cpu", "--network", help="cpu | compact | paper (paper: a GPU network)")
 
 
+_CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
+                             help="DAgger rounds after --rounds in the lobby at 25-55 "
+                                  "pedestrians, the learner driving")
+
+
 def _imitation(workers: int, **overrides: Any) -> Any:
     from navkit.learning.pipeline import ImitationConfig
 
@@ -129,6 +134,7 @@ def train_cnn_cmd(out: Path = _OUT, epochs: int = typer.Option(6, "--epochs", mi
 
 @train_app.command("dagger")
 def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds", min=1),
+                     crowd_rounds: int = _CROWD_ROUNDS,
                      trials: int = typer.Option(16, "--trials", min=1,
                                                 help="learner-driven trials per round"),
                      workers: int = _WORKERS) -> None:
@@ -136,6 +142,7 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds",
     from navkit.learning.pipeline import stage_dagger
 
     res = _stage(lambda p: stage_dagger(out, _imitation(workers, dagger_rounds=rounds,
+                                                        dagger_crowd_rounds=crowd_rounds,
                                                         dagger_trials=trials), p))
     typer.echo(_best_line("dagger", res, out))
 
@@ -203,6 +210,7 @@ def train_ship(out: Path = _OUT,
 def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK,
               demo_trials: int = typer.Option(24, "--demo-trials", min=1),
               dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
+              crowd_rounds: int = _CROWD_ROUNDS,
               steps: int = _STEPS,
               a1_steps: int = typer.Option(300_000, "--a1-steps", min=1,
                                            help="PPO environment steps of each A1 stage"),
@@ -213,7 +221,9 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
     from navkit.learning.pipeline import PipelineConfig, run_all
 
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
-                                              dagger_rounds=dagger_rounds, network=network),
+                                              dagger_rounds=dagger_rounds,
+                                              dagger_crowd_rounds=crowd_rounds,
+                                              network=network),
                          ppo={"total_steps": steps}, a1_ppo={"total_steps": a1_steps})
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))

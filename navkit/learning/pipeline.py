@@ -63,6 +63,10 @@ class ImitationConfig:
     dagger_trials: int = 16
     dagger_betas: tuple[float, ...] = (0.5, 0.25)
     """the teacher's share of the legs in the first rounds; 0 after them"""
+    dagger_crowd_rounds: int = 0
+    """rounds after those, every trial in the lobby with a crowd drawn from ``dagger_crowd``
+    (where the learner's collisions are), the learner driving every leg"""
+    dagger_crowd: tuple[int, int] = (25, 55)
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
     select_trials: int = 4
@@ -157,11 +161,13 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         shutil.copyfile(out / "cnn" / "best.pt", stage / "best.pt")
     files = shard_files(out / "demos")
     first = cfg.demo_trials
-    for r in range(1, cfg.dagger_rounds + 1):
+    for r in range(1, cfg.dagger_rounds + cfg.dagger_crowd_rounds + 1):
         rdir = stage / f"round-{r}"
+        crowd = {"lobby": cfg.dagger_crowd} if r > cfg.dagger_rounds else None
         trials = training_trials(cfg.dagger_trials, first + (r - 1) * cfg.dagger_trials,
-                                 cfg.legs_per_trial)
-        beta = cfg.dagger_betas[r - 1] if r - 1 < len(cfg.dagger_betas) else 0.0
+                                 cfg.legs_per_trial, worlds=crowd)
+        beta = (cfg.dagger_betas[r - 1] if r - 1 < len(cfg.dagger_betas) and crowd is None
+                else 0.0)
         if len(state["rounds"]) >= r:
             files += shard_files(rdir / "data")
             continue

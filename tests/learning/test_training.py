@@ -15,7 +15,8 @@ def _tiny(workers: int = 1):
     from navkit.learning.pipeline import ImitationConfig, PipelineConfig
 
     imitation = ImitationConfig(demo_trials=2, legs_per_trial=2, cnn_epochs=1,
-                                cnn_select_epochs=(1,), dagger_rounds=1, dagger_trials=2,
+                                cnn_select_epochs=(1,), dagger_rounds=1, dagger_crowd_rounds=1,
+                                dagger_trials=2,
                                 dagger_epochs=1, select_trials=1, select_goals=2,
                                 workers=workers)
     ppo = {"total_steps": 200, "legs_per_trial": 1, "trials_per_iter": 1, "select_every": 1,
@@ -35,6 +36,12 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert demos["samples"] > 0 and 0.0 <= demos["teacher_success"] <= 1.0
     dagger = json.loads((out / "dagger" / "summary.json").read_text())
     assert dagger["rounds"][0]["samples_total"] > demos["samples"]  # the learner's states
+    assert [r["round"] for r in dagger["rounds"]] == [1, 2]
+    crowd = json.loads((out / "dagger" / "round-2" / "data" / "collect.json").read_text())
+    lo, hi = _tiny().imitation.dagger_crowd
+    assert all(s["world"] == "lobby" and lo <= s["peds"] <= hi
+               for s in crowd["shards"].values())  # the crowd round: the lobby, 25-55
+    assert crowd["teacher_legs"] == 0  # the learner drives every leg
     log = [json.loads(line) for line in (out / "drlvo" / "log.jsonl").read_text().splitlines()]
     its = [r for r in log if r["event"] == "iteration"]
     assert its and its[0]["actor_trained"] is False  # the critic is warmed up first
