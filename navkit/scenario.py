@@ -273,6 +273,9 @@ class CrowdConfig(Strict):
     radius: float = Field(0.35, gt=0, description="pedestrian body radius [m] (PEDSIM)")
     robot_force: float = Field(
         1.0, ge=0, description="strength of the robot repulsion, x social force [-]")
+    group_model: Literal["moussaid2010", "navkit"] = Field(
+        "moussaid2010", description="social-force group terms: the formulas of Moussaid et al. "
+        "2010 with PEDSIM's constants, or navkit 0.1's variant (docs/simulation.md)")
     groups: list[PedestrianGroup] = Field(default_factory=list)
 
 

@@ -124,12 +124,13 @@ def test_builtin_worlds_validate_and_keep_their_content():
 
 
 def test_builtin_run_ids_are_unchanged():
-    """Pinned ids of runs stored before the loading limits (issue 15): defaults and bounds
-    may change, the ids may not."""
+    """Pinned ids of navkit 0.2's runs (world digests without the keys at their defaults,
+    issue 17; 0.1's ids hashed every key): new optional keys, limits and bounds may come, the
+    ids may not change."""
     from navkit.eval.runner import prepare
 
-    pinned = {"lobby": "f3daf9938a73", "hallway": "5d8bd76e05be", "open": "63634bec9006",
-              "barn-0": "f4bb68836c61"}
+    pinned = {"lobby": "51d9c7e94b15", "hallway": "30749da1cb37", "open": "6f24b93cf01c",
+              "barn-0": "5c6c5e5ad8df"}
     assert {w: prepare("dwa", w).config.run_id for w in pinned} == pinned
 
 

@@ -7,13 +7,14 @@ obstacle force, an along-wall force, the group forces of Moussaid et al. 2010 (g
 coherence, repulsion), a small random force, and the robot seen as a neighbour at a fraction
 of its true distance (PEDSIM's robot treatment in pedsim_ros).
 
-The group forces come in two forms, chosen by :attr:`SocialForceParams.group_model`:
-``"navkit"`` (the default, every stored evaluation was run with it) and ``"moussaid2010"``,
+The group forces come in two forms, chosen by :attr:`SocialForceParams.group_model` (a
+scenario's ``crowd.group_model``): ``"moussaid2010"`` (the default since navkit 0.2),
 the formulas of Moussaid, Perozo, Garnier, Helbing & Theraulaz 2010 ("The walking behaviour
 of pedestrian social groups and its impact on crowd dynamics", PLoS ONE 5(4) e10047) with the
 constants of PEDSIM's paper versions (pedsim_ros ``groupgazeforce.cpp``,
 ``groupcoherenceforce.cpp``, ``grouprepulsionforce.cpp``): see
-:func:`moussaid2010_group_force` and docs/simulation.md for the differences.
+:func:`moussaid2010_group_force`, and ``"navkit"``, navkit 0.1's variant (every table of
+navkit 0.1 was computed with it); docs/simulation.md lists the differences.
 
 Beyond PEDSIM, a short-range body force between pedestrians and from the robot (Helbing,
 Farkas & Vicsek 2000, "Simulating dynamical features of escape panic"):
@@ -61,9 +62,9 @@ class SocialForceParams:
     body_range: float = 0.08  # [m] Helbing 2000 B
     robot_body_strength: float = 5.0  # [m/s^2] the same body force from the robot, weaker
     max_speed_factor: float = 1.3  # speed capped at this times the desired speed
-    # group terms: "navkit" (default; the stored evaluations) or "moussaid2010" (the paper's
-    # formulas with PEDSIM's constants); the three constants below act in "moussaid2010" only
-    group_model: str = "navkit"
+    # group terms: "moussaid2010" (default; the paper's formulas with PEDSIM's constants) or
+    # "navkit" (navkit 0.1's variant); the three constants below act in "moussaid2010" only
+    group_model: str = "moussaid2010"
     group_vision_angle: float = 90.0  # [deg] half-angle of the vision field (PEDSIM: 90)
     group_attraction_spacing: float = 0.5  # [m] attraction beyond (N - 1) x this (PEDSIM)
     group_repulsion_range: float = 0.5  # [m] members closer than this repel (PEDSIM)

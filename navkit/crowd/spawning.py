@@ -121,8 +121,7 @@ def spawn_crowd(config: CrowdConfig, n_peds: int, static_map: StaticMap,
             rid = int(rng.choice(rids))
             s = g.speed
             v0 = float(np.clip(rng.normal(s.mean, s.std), s.min, s.max))
-            anchor, wp = _anchor(g.spawn, waypoints, route_start[rid], route_len[rid], rng,
-                                 by_length=g.walk == "back_and_forth")
+            anchor, wp = _anchor(g.spawn, waypoints, route_start[rid], route_len[rid], rng)
             place(g, list(range(placed, placed + size)), rid, v0, anchor, wp)
             placed += size
             left -= size
@@ -179,20 +178,15 @@ def along_route(points: np.ndarray, closed: bool, rng: np.random.Generator
     return a + t * (b - a), (leg + 1) % k
 
 
-def _anchor(spawn, waypoints, start, length, rng, by_length=False) -> tuple[np.ndarray, int]:
+def _anchor(spawn, waypoints, start, length, rng) -> tuple[np.ndarray, int]:
     """A start point for a new group and the index of its next waypoint in the route: in
-    ``spawn``, else on a leg chosen uniformly (loops, as always) or ``by_length`` (the
-    back-and-forth routes) at a uniform position."""
+    ``spawn``, else uniformly distributed along the route's length (a leg chosen with
+    probability proportional to its length, so that long legs are as densely walked as short
+    ones; navkit 0.1 chose loop legs uniformly)."""
     if spawn is not None:
         x0, y0, x1, y1 = spawn.rect
         return np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)]), int(rng.integers(length))
-    if by_length:
-        return along_route(waypoints[start:start + length], True, rng)
-    leg = int(rng.integers(length))
-    a = waypoints[start + leg]
-    b = waypoints[start + (leg + 1) % length]
-    t = rng.uniform()
-    return a + t * (b - a), (leg + 1) % length
+    return along_route(waypoints[start:start + length], True, rng)
 
 
 def _free_point(anchor, radius, spread, static_map, others, keep_clear, rng) -> np.ndarray:

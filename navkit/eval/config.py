@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from navkit.scenario import MAX_PEDS, MAX_SEED
+from navkit.scenario import MAX_PEDS, MAX_SEED, Scenario
 
 Perception = Literal["mht", "gnn", "ground-truth"]
 PERCEPTION_MODES: tuple[str, ...] = ("mht", "gnn", "ground-truth")
@@ -130,9 +130,14 @@ class EvalConfig(BaseModel):
         return hashlib.sha256(self.canonical_json().encode()).hexdigest()[:12]
 
 
-def scenario_digest(scenario_json: str) -> str:
-    """Short hash of a scenario's canonical JSON."""
-    return hashlib.sha256(scenario_json.encode()).hexdigest()[:16]
+def scenario_digest(scenario: Scenario) -> str:
+    """Short hash (16 hex digits) of a scenario's content: its JSON without the keys left at
+    their defaults, so that a new optional scenario key never changes the digest (or the run
+    id) of a world that does not use it. A change of a default is a change of navkit, like a
+    change of its code: stored runs follow navkit's version, not the digest (docs/evaluation.md,
+    the store)."""
+    return hashlib.sha256(scenario.model_dump_json(exclude_defaults=True).encode()
+                          ).hexdigest()[:16]
 
 
 __all__ = ["EvalConfig", "PERCEPTION_MODES", "Perception", "ProtocolConfig", "scenario_digest"]

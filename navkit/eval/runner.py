@@ -81,7 +81,7 @@ def world_label(world: str, scenario: Any) -> str:
         return world
     name = scenario.name
     taken = name in builtin or barn.is_barn_name(name) or offices.is_office_name(name)
-    return f"{name}@{scenario_digest(scenario.model_dump_json())[:8]}" if taken else name
+    return f"{name}@{scenario_digest(scenario)[:8]}" if taken else name
 
 
 def prepare(planner: str, world: str, peds: int | None = None, perception: str = "mht",
@@ -130,7 +130,7 @@ def prepare(planner: str, world: str, peds: int | None = None, perception: str =
     js = scenario.model_dump_json()
     cfg = EvalConfig(planner=planner, planner_params=p.model_dump(mode="json"),
                      planner_data=dict(data), world=world_label(world, scenario),
-                     world_digest=scenario_digest(js),
+                     world_digest=scenario_digest(scenario),
                      peds=n_peds, perception=perception, goals=goals, seed=seed,
                      protocol=protocol)
     return Prepared(cfg, js, planner_source(cls))

@@ -152,7 +152,7 @@ def trial_task(spec: TrialSpec, planner: str = TEACHER, params: dict[str, Any] |
         scenario = scenario.model_copy(update={"goals": goals})
     sj = scenario.model_dump_json()
     cfg = EvalConfig(planner=planner, planner_params=dict(params or {}), world=spec.world,
-                     world_digest=scenario_digest(sj), peds=spec.peds, perception=perception,
+                     world_digest=scenario_digest(scenario), peds=spec.peds, perception=perception,
                      goals=spec.goals, seed=spec.seed)
     return TrialTask(cfg, sj, 0)
 

@@ -243,10 +243,10 @@ def render_stored_leg(store: Any, run_id: str, trial: int, leg: int, out: Path,
     if not 0 <= leg < cfg.goals:
         raise ValueError(f"--leg must lie in 0..{cfg.goals - 1} for run {run_id}")
     js = store.scenario_json(run_id)
-    if scenario_digest(js) != cfg.world_digest:
+    scenario: Scenario = Scenario.model_validate_json(js)
+    if scenario_digest(scenario) != cfg.world_digest:
         raise ValueError(f"the world stored with run {run_id} does not match its "
                          "configuration; the store was modified")
-    scenario: Scenario = Scenario.model_validate_json(js)
     stored = next((lg for lg in store.legs(run_id, complete_only=False)
                    if lg["trial"] == trial and lg["leg"] == leg), None)
     frames, outcome = record_leg(cfg, js, trial, leg, every=every, progress=progress)

@@ -14,6 +14,7 @@ import numpy as np
 
 from navkit.contract import RobotSpec, Unicycle, robot_spec
 from navkit.crowd.crowd import Crowd
+from navkit.crowd.social_force import SocialForceParams
 from navkit.crowd.spawning import spawn_crowd
 from navkit.scenario import LidarConfig, Scenario
 from navkit.sensors.lidar import Lidar
@@ -84,6 +85,7 @@ class Simulation:
                              self.rng("crowd-spawn"))
         self.crowd = Crowd(layout, self.static_index, sc.crowd.radius, sc.crowd.robot_force,
                            self.robot_spec.radius, sc.crowd.model,
+                           params=SocialForceParams(group_model=sc.crowd.group_model),
                            flow_rng=self.rng("crowd-flow") if layout.flows else None)
         self.robot = Unicycle(self.robot_spec, tuple(pose))
         self.contacts = RobotContacts(self.static_map.segments, self.static_map.circles,

@@ -25,7 +25,7 @@ from navkit.world.static_map import StaticMap
 RADIUS = 0.35
 EMPTY = StaticIndex.build(StaticMap((-50.0, -50.0, 50.0, 50.0), np.zeros((0, 4)),
                                     np.zeros((0, 3)), np.zeros(0, dtype=np.int64))).arrays()
-NAV = SocialForceParams()
+NAV = SocialForceParams(group_model="navkit")
 REF = SocialForceParams(group_model="moussaid2010")
 
 
@@ -55,8 +55,8 @@ def ref(i, pos, desired, group, w_gaze=REF.w_gaze, w_coh=REF.w_coherence,
         spacing, rep_range))
 
 
-def test_group_model_is_selectable_and_navkit_by_default() -> None:
-    assert SocialForceParams().group_model == "navkit"
+def test_group_model_is_selectable_and_the_cited_formulas_by_default() -> None:
+    assert SocialForceParams().group_model == "moussaid2010"
     assert GROUP_MODELS == ("navkit", "moussaid2010")
     assert pack_params(NAV)[19] == 0 and pack_params(REF)[19] == 1
     assert pack_params(REF)[20] == pytest.approx(math.pi / 2)
