@@ -1,4 +1,4 @@
-"""Learning commands: ``navkit train demos|cnn|dagger|drlvo|drl|a1-rd|a1-rc|all|ship``,
+"""Learning commands: ``navkit train demos|cnn|dagger|drlvo|drl|a1-rd|a1-rc|barn|all|ship``,
 ``navkit bench learned`` and ``navkit bench train``.
 
 torch, gymnasium and stable-baselines3 are imported inside the commands, so that
@@ -193,6 +193,36 @@ def train_a1_rd(out: Path = _OUT, steps: int = _A1_STEPS, workers: int = _WORKER
 def train_a1_rc(out: Path = _OUT, steps: int = _A1_STEPS, workers: int = _WORKERS) -> None:
     """PPO from scratch for A1-RC (continuous actions); needs no other stage."""
     _a1("a1-rc", out, steps, workers)
+
+
+@train_app.command("barn")
+def train_barn_cmd(out: Path = typer.Option(Path("navkit-train-barn"), "--out",
+                                            help="working folder for data, checkpoints, logs"),
+                   init: Path | None = typer.Option(None, "--init", help="weight file to start "
+                                                    "from; default: the shipped drlvo-cpu.pt"),
+                   rounds: int = typer.Option(3, "--rounds", min=0, help="DAgger rounds"),
+                   epochs: int = typer.Option(4, "--epochs", min=1,
+                                              help="epochs of the fit on the demonstrations"),
+                   workers: int = _WORKERS,
+                   do_ship: bool = typer.Option(False, "--ship/--no-ship", help="copy the kept "
+                                                "file into the package as drlvo-barn-cpu.pt")
+                   ) -> None:
+    """Teach drlvo, deployed as in BARN (barn=true), in BARN's training worlds with a dwa
+    teacher (demos, fit, DAgger rounds; resumable); see docs/barn.md."""
+    from navkit.learning.barn_training import BarnTrainingConfig, ship_barn, train_barn
+    from navkit.learning.weight_files import default_weights
+
+    cfg = BarnTrainingConfig(fit_epochs=epochs, dagger_rounds=rounds, workers=workers)
+    start = init or default_weights("drlvo", "cpu")
+    command = "navkit " + " ".join(sys.argv[1:])
+    res = _stage(lambda p: train_barn(out, start, cfg, p, command=command))
+    best = res["best"]
+    typer.echo(f"barn: {res['wall_s']:.0f} s; kept {best['label']}: BARN score "
+               f"{best['barn_score']:.4f} [{best['barn_score_low']:.4f}, "
+               f"{best['barn_score_high']:.4f}] on {best['runs']} held-out training runs; "
+               f"{out / 'best.pt'}")
+    if do_ship:
+        typer.echo(f"shipped {guarded(lambda: ship_barn(out))}")
 
 
 @train_app.command("ship")

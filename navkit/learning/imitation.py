@@ -167,9 +167,13 @@ class LabellingPlanner(Planner):
 
     def __init__(self, teacher: Planner, learner: Planner | None, beta: float, seed: int,
                  features: FeatureConfig | None = None, v_scale: float = 0.5,
-                 w_scale: float = 2.0):
+                 w_scale: float = 2.0, student: Any = None):
         super().__init__()
         self.teacher, self.learner, self.beta = teacher, learner, float(beta)
+        #: a learned planner configured as it will be deployed (e.g. ``barn=True``): when
+        #: given, its ``features_of`` and ``action_of`` record the sample instead of
+        #: ``features``, ``v_scale`` and ``w_scale``
+        self.student = student
         self.features = features or FeatureConfig()
         self.v_scale, self.w_scale = v_scale, w_scale
         self.buffer = DemoBuffer()
@@ -181,6 +185,8 @@ class LabellingPlanner(Planner):
         self.teacher.reset(robot, goal, seed=seed)
         if self.learner is not None:
             self.learner.reset(robot, goal, seed=seed)
+        if self.student is not None and self.student is not self.learner:
+            self.student.reset(robot, goal, seed=seed)
         teach = self.learner is None or self.driver_rng.random() < self.beta
         self.drive_teacher_ = teach
         self.legs_driven_by.append("teacher" if teach else "learner")
@@ -188,8 +194,12 @@ class LabellingPlanner(Planner):
 
     def act(self, obs: Any) -> Command:
         label = self.teacher.act(obs)
-        self.buffer.add(drlvo_features(obs, self.features),
-                        command_to_action(label.v, label.w, self.v_scale, self.w_scale))
+        if self.student is None:
+            self.buffer.add(drlvo_features(obs, self.features),
+                            command_to_action(label.v, label.w, self.v_scale, self.w_scale))
+        else:
+            self.buffer.add(self.student.features_of(obs),
+                            self.student.action_of(obs, label.v, label.w))
         if self.drive_teacher_ or self.learner is None:
             return label
         return self.learner.act(obs)
@@ -214,6 +224,13 @@ def _labelled_trial(job: tuple[TrialSpec, str | None, float, str]) -> dict[str, 
     teacher = resolve_planner(TEACHER)()
     rec = LabellingPlanner(teacher, _learner(learner_weights), beta, seed=spec.seed)
     result = run_trial(trial_task(spec), planner=rec)
+    return write_shard(rec, result, spec, out)
+
+
+def write_shard(rec: LabellingPlanner, result: Any, spec: TrialSpec, out: str
+                ) -> dict[str, Any]:
+    """Store a labelled trial's samples in the shard ``out`` (written whole, then renamed)
+    and return its record for ``collect.json``: samples, and each leg's outcome and driver."""
     arrays = rec.buffer.arrays()
     tmp = out + ".tmp.npz"
     np.savez(tmp, **arrays)
@@ -226,7 +243,7 @@ def _labelled_trial(job: tuple[TrialSpec, str | None, float, str]) -> dict[str, 
             "seed": spec.seed, "legs": legs, "error": result.error}
 
 
-def _pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
+def pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
               on_result: Callable[[Any], None]) -> None:
     """``fn`` over ``jobs`` in ``workers`` spawned processes (in order of completion)."""
     if workers > 1 and len(jobs) > 1:
@@ -241,10 +258,12 @@ def _pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
 
 
 def collect(out_dir: Path, trials: Sequence[TrialSpec], learner: str | None, beta: float,
-            workers: int = 2, progress: Progress = no_progress, desc: str = "collect"
-            ) -> dict[str, Any]:
+            workers: int = 2, progress: Progress = no_progress, desc: str = "collect",
+            worker: Callable[[Any], dict[str, Any]] = _labelled_trial) -> dict[str, Any]:
     """Labelled trials into ``out_dir`` (one shard a trial, ``collect.json``); shards already
-    there are kept, so an interrupted collection resumes. Returns the meta data."""
+    there are kept, so an interrupted collection resumes. ``worker`` runs one job
+    ``(spec, learner, beta, shard)`` (a module-level function: the pool pickles it). Returns
+    the meta data."""
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "collect.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"shards": {}}
@@ -265,7 +284,7 @@ def collect(out_dir: Path, trials: Sequence[TrialSpec], learner: str | None, bet
         progress(len(meta["shards"]), total, desc)
 
     progress(total - len(jobs), total, desc)
-    _pool_map(_labelled_trial, jobs, workers, done)
+    pool_map(worker, jobs, workers, done)
     meta["wall_s"] = wall0 + time.perf_counter() - t0
     legs = [leg for s in meta["shards"].values() for leg in s["legs"]]
     meta["samples"] = sum(s["samples"] for s in meta["shards"].values())
@@ -345,10 +364,11 @@ def weighted_mse(pred: Any, labels: Any, stop_weight: float) -> Any:
 
 def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
                init: Path | None = None, threads: int = 2, progress: Progress = no_progress,
-               desc: str = "fit") -> dict[str, Any]:
+               desc: str = "fit", features: FeatureConfig | None = None) -> dict[str, Any]:
     """Fit an ActorCritic's mean action to the labels in ``files``; writes
-    ``stage/epoch-<k>.pt`` weight files and ``stage/fit.json``. Resumable by epoch (state dicts
-    loaded with ``weights_only=True``, the rest as JSON)."""
+    ``stage/epoch-<k>.pt`` weight files (recording ``features``, how the samples were built;
+    default the paper's :class:`FeatureConfig`) and ``stage/fit.json``. Resumable by epoch
+    (state dicts loaded with ``weights_only=True``, the rest as JSON)."""
     import torch
 
     from navkit.learning.networks import ActorCritic
@@ -374,7 +394,7 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
     elif init is not None:
         start, _, _ = load_policy(init, check_manifest=False)
         model.load_state_dict(start.state_dict(), strict=False)
-    feats = FeatureConfig()
+    feats = features or FeatureConfig()
     t0 = time.perf_counter()
     wall0 = float(state["wall_s"])
     n_batches = int(math.ceil(len(train_idx) / cfg.batch_size))
@@ -442,7 +462,7 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
     _, _, info = load_policy(weights, check_manifest=False)
     params = {"weights": str(weights), "network": info["network"], "threads": 1}
     legs: list[dict[str, Any]] = []
-    _pool_map(_scored_trial, [(kind, params, peds, goals, t) for t in range(trials)], workers,
+    pool_map(_scored_trial, [(kind, params, peds, goals, t) for t in range(trials)], workers,
               legs.extend)
     n = max(1, len(legs))
     speeds = [leg["speed"] for leg in legs if leg["speed"] is not None]
@@ -465,6 +485,6 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
 
 __all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "STOP_LABEL", "TEACHER",
            "TRAIN_SEED", "TRAIN_WORLDS", "TrialSpec", "append_log", "better", "collect",
-           "fit_policy", "label_weights", "load_state", "no_progress", "protocol_score",
+           "fit_policy", "label_weights", "load_state", "no_progress", "pool_map", "protocol_score",
            "random_goal_sequence", "shard_files", "training_trials", "trial_task",
-           "weighted_mse"]
+           "weighted_mse", "write_shard"]

@@ -54,7 +54,7 @@ from navkit.learning.a1 import (
     a1_observation,
     command_of,
 )
-from navkit.learning.features import FeatureConfig, drlvo_features
+from navkit.learning.features import DRLVOFeatures, FeatureConfig, drlvo_features
 from navkit.learning.weight_files import (
     DEFAULT_NETWORK,
     WeightsError,
@@ -100,6 +100,11 @@ class LearnedParams(PlannerParams):
     barn: bool = Field(False, description="the paper's BARN deployment: full 270 deg lidar "
                        "history, zero pedestrian grids, barn_lookahead sub-goal, speed switch "
                        "[-]")
+    barn_policy: Literal["barn", "crowd"] = Field(
+        "barn", description="the weights read with barn when no weights are given: 'barn' "
+        "the policy also taught in BARN's training worlds (<planner>-barn-<network>.pt, "
+        "navkit train barn) where one is shipped, 'crowd' the crowd-trained file as the paper "
+        "deployed it [-]")
     barn_lookahead: float = Field(1.0, gt=0, description="sub-goal lookahead with barn [m]")
     barn_fast_speed: float = Field(2.0, gt=0, description="v_scale with barn when the front "
                                    "is clear [m/s]")
@@ -141,8 +146,14 @@ class _WeightsPlanner(Planner):
 
     def _weights_path(self) -> Path:
         p = self.params
-        return Path(p.weights) if p.weights else default_weights(
-            self.kind, p.network or self.default_network)
+        if p.weights:
+            return Path(p.weights)
+        network = p.network or self.default_network
+        if getattr(p, "barn", False) and p.barn_policy == "barn":
+            barn = default_weights(f"{self.kind}-barn", network)
+            if barn.is_file():
+                return barn
+        return default_weights(self.kind, network)
 
     def data_digest(self) -> dict[str, str]:
         """The weight file's sha256 (a stored run is tied to the weights it ran)."""
@@ -196,13 +207,27 @@ class _LearnedPlanner(_WeightsPlanner):
                                                  lookahead=self.params.barn_lookahead)
         self.safety_fired_ = 0
 
+    def features_of(self, obs: Observation) -> DRLVOFeatures:
+        """The DRL-VO observation this planner's network reads at ``obs``, through the
+        deployment's view (``barn``: :meth:`_barn_view`, full field of view); imitation
+        records exactly this for a student deployed alike (:mod:`navkit.learning.barn_training`)."""
+        if self.params.barn:
+            obs = self._barn_view(obs)
+        return drlvo_features(obs, self.features_)
+
+    def action_of(self, obs: Observation, v: float, w: float) -> np.ndarray:
+        """The action (2,) in [-1, 1] that :meth:`act` would turn into ``(v, w)`` [m/s, rad/s]
+        at ``obs`` (the inverse of its scaling, with the ``barn`` speed switch; clipped): a
+        teacher's command as this planner's label."""
+        from navkit.learning.env import command_to_action  # gymnasium: only when training
+
+        return command_to_action(v, w, self.speed_scale(obs), self.params.w_scale)
+
     def policy_action(self, obs: Observation) -> np.ndarray:
         """The network's action (2,) in [-1, 1] for ``obs`` (mean, or a sample)."""
         import torch
 
-        if self.params.barn:
-            obs = self._barn_view(obs)
-        flat = drlvo_features(obs, self.features_).flat()
+        flat = self.features_of(obs).flat()
         with torch.no_grad():
             mean = self.forward_(torch.from_numpy(flat)[None])[0].numpy().astype(float)
         std = np.exp(self.model_.log_std.detach().float().numpy().astype(float))
