@@ -62,6 +62,9 @@ BARN_TEACHER = "dwa"
 BARN_SEED = 30_000_000
 #: Every this-many-th training world is held out for selection.
 HOLDOUT_EVERY = 10
+#: Runs a worker process takes before it is replaced (a BARN run lasts about a second; a
+#: fresh process costs a few seconds of imports).
+TASKS_PER_WORKER = 200
 #: The deployment the weights are trained for (LearnedParams of the drlvo planner).
 BARN_DEPLOYMENT: dict[str, Any] = {"barn": True}
 #: How the samples are built under that deployment (what the weight files record): the whole
@@ -151,7 +154,7 @@ def barn_selection_score(weights: Path, runs: int = 2, workers: int = 2,
     jobs = [(spec, str(weights)) for r in range(runs)
             for spec in barn_trials(barn_worlds(holdout=True)[:worlds], 100 + r)]
     legs: list[dict[str, Any]] = []
-    pool_map(_scored_run, jobs, workers, legs.append)
+    pool_map(_scored_run, jobs, workers, legs.append, TASKS_PER_WORKER)
     legs.sort(key=lambda leg: leg["world"])
     opt = {w: world_optimal_time(w) for w in {leg["world"] for leg in legs}}
     score = score_runs([BarnRun(leg["world"], leg["outcome"] == "success",
@@ -240,7 +243,8 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
     train = barn_worlds(holdout=False)[:cfg.train_worlds]
     keep("init", init)
     demos = collect(out / "demos", barn_trials(train, 0), None, 1.0, cfg.workers, progress,
-                    "barn demos (runs)", worker=_ViewJobs(str(init)))
+                    "barn demos (runs)", worker=_ViewJobs(str(init)),
+                    tasks_per_worker=TASKS_PER_WORKER)
     state["demos"] = {k: demos.get(k) for k in ("samples", "wall_s", "teacher_success")}
     files = shard_files(out / "demos")
     fit = FitConfig(epochs=cfg.fit_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1, seed=cfg.seed)
@@ -252,7 +256,8 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
         rdir = out / f"round-{r}"
         beta = cfg.dagger_betas[r - 1] if r - 1 < len(cfg.dagger_betas) else 0.0
         meta = collect(rdir / "data", barn_trials(train, r), str(learner), beta, cfg.workers,
-                       progress, f"barn dagger round {r} (runs)", worker=_ViewJobs(str(init)))
+                       progress, f"barn dagger round {r} (runs)", worker=_ViewJobs(str(init)),
+                       tasks_per_worker=TASKS_PER_WORKER)
         files += shard_files(rdir / "data")
         fit = FitConfig(epochs=cfg.dagger_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1,
                         seed=cfg.seed + r)

@@ -244,12 +244,14 @@ def write_shard(rec: LabellingPlanner, result: Any, spec: TrialSpec, out: str
 
 
 def pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
-              on_result: Callable[[Any], None]) -> None:
-    """``fn`` over ``jobs`` in ``workers`` spawned processes (in order of completion)."""
+             on_result: Callable[[Any], None], tasks_per_worker: int = 8) -> None:
+    """``fn`` over ``jobs`` in ``workers`` spawned processes (in order of completion), each
+    process replaced after ``tasks_per_worker`` jobs (a fresh one costs a few seconds of
+    imports: short jobs take more)."""
     if workers > 1 and len(jobs) > 1:
         import multiprocessing as mp
 
-        with mp.get_context("spawn").Pool(workers, maxtasksperchild=8) as pool:
+        with mp.get_context("spawn").Pool(workers, maxtasksperchild=tasks_per_worker) as pool:
             for res in pool.imap_unordered(fn, jobs):
                 on_result(res)
     else:
@@ -259,11 +261,12 @@ def pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
 
 def collect(out_dir: Path, trials: Sequence[TrialSpec], learner: str | None, beta: float,
             workers: int = 2, progress: Progress = no_progress, desc: str = "collect",
-            worker: Callable[[Any], dict[str, Any]] = _labelled_trial) -> dict[str, Any]:
+            worker: Callable[[Any], dict[str, Any]] = _labelled_trial,
+            tasks_per_worker: int = 8) -> dict[str, Any]:
     """Labelled trials into ``out_dir`` (one shard a trial, ``collect.json``); shards already
     there are kept, so an interrupted collection resumes. ``worker`` runs one job
-    ``(spec, learner, beta, shard)`` (a module-level function: the pool pickles it). Returns
-    the meta data."""
+    ``(spec, learner, beta, shard)`` (picklable: the pool sends it to its processes).
+    Returns the meta data."""
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "collect.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"shards": {}}
@@ -284,7 +287,7 @@ def collect(out_dir: Path, trials: Sequence[TrialSpec], learner: str | None, bet
         progress(len(meta["shards"]), total, desc)
 
     progress(total - len(jobs), total, desc)
-    pool_map(worker, jobs, workers, done)
+    pool_map(worker, jobs, workers, done, tasks_per_worker)
     meta["wall_s"] = wall0 + time.perf_counter() - t0
     legs = [leg for s in meta["shards"].values() for leg in s["legs"]]
     meta["samples"] = sum(s["samples"] for s in meta["shards"].values())
