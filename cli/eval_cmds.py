@@ -27,6 +27,7 @@ from navkit.cli.results import (
     planner_specs,
     protocol_config,
     run_configs,
+    split_planner_entry,
 )
 from navkit.eval.limits import DEFAULT_DECISION_S, DEFAULT_LEG_S
 
@@ -138,7 +139,9 @@ def _protocol_assignments(items: list[str]) -> dict[str, Any]:
 def eval_cmd(
     planner: list[str] = typer.Option(..., "--planner", "-p",
                                       help="planner name, module:Class or path/to/file.py:Class "
-                                           "(repeatable)"),
+                                           "(repeatable); NAME[key=value,...] gives this entry "
+                                           "its own parameters, so one planner can be listed "
+                                           "twice"),
     world: str = typer.Option("lobby", "--world", "-w",
                               help="built-in world name or file; 'barn': the BARN benchmark "
                                    "(every world of --split)"),
@@ -196,7 +199,9 @@ def eval_cmd(
     from navkit.eval.runner import prepare, summarize
 
     fmt = check_format(fmt, EVAL_FORMATS)
-    planner, param = planner_specs(list(planner), list(param))
+    entries = [guard(lambda p=p: split_planner_entry(p)) for p in planner]
+    planner, param = planner_specs([name for name, _ in entries], list(param))
+    own = [assigned for _, assigned in entries]
     if perception is not None:
         perception = choose(perception, PERCEPTIONS, "--perception")
     if on_collision is not None:
@@ -220,9 +225,9 @@ def eval_cmd(
         worlds = [world]
         proto = protocol_config(**flags)
         perception = perception or "mht"
-    prepared = [guard(lambda p=p, n=n, w=w: prepare(p, w, n, perception, goals, seed, param,
-                                                      proto, planner))
-                for p in planner for n in sizes for w in worlds]
+    prepared = [guard(lambda p=p, a=a, n=n, w=w: prepare(p, w, n, perception, goals, seed,
+                                                           param + a, proto, planner))
+                for p, a in zip(planner, own, strict=True) for n in sizes for w in worlds]
     st = open_store(store)
     with st:
         if fresh:

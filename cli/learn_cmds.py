@@ -200,8 +200,8 @@ def train_barn_cmd(out: Path = typer.Option(Path("navkit-train-barn"), "--out",
                                             help="working folder for data, checkpoints, logs"),
                    init: Path | None = typer.Option(None, "--init", help="weight file to start "
                                                     "from; default: the shipped drlvo-cpu.pt"),
-                   rounds: int = typer.Option(3, "--rounds", min=0, help="DAgger rounds"),
-                   epochs: int = typer.Option(4, "--epochs", min=1,
+                   rounds: int = typer.Option(2, "--rounds", min=0, help="DAgger rounds"),
+                   epochs: int = typer.Option(2, "--epochs", min=1,
                                               help="epochs of the fit on the demonstrations"),
                    workers: int = _WORKERS,
                    do_ship: bool = typer.Option(False, "--ship/--no-ship", help="copy the kept "

@@ -66,6 +66,23 @@ def progress_interval() -> float:
         return 10.0
 
 
+def split_planner_entry(entry: str) -> tuple[str, list[str]]:
+    """``NAME[key=value,key=value]`` -> (``NAME``, ``["key=value", "key=value"]``): a ``-p``
+    entry with parameters of its own (those of ``-P`` still apply; a key in both is an
+    error). A plain name has none. Raises ValueError for a malformed entry."""
+    name, bracket, rest = entry.partition("[")
+    if not bracket:
+        return entry, []
+    if not rest.endswith("]") or not name:
+        raise ValueError(f"--planner {entry!r}: write NAME[key=value,...] with the closing "
+                         "bracket last")
+    items = [a.strip() for a in rest[:-1].split(",") if a.strip()]
+    bad = [a for a in items if "=" not in a or a.startswith("=")]
+    if bad:
+        raise ValueError(f"--planner {entry!r}: {bad[0]!r} is not key=value")
+    return name, items
+
+
 def planner_specs(planners: list[str], params: list[str]) -> tuple[list[str], list[str]]:
     """Planner names as the registry spells them (``DWA`` -> ``dwa``); a ``module:Class`` or
     ``file.py:Class`` whose class registered a name becomes that name, so that its rows are

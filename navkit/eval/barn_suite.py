@@ -64,7 +64,10 @@ def _group_key(cfg: EvalConfig) -> str:
 
 def barn_rows(store: Any, run_ids: Sequence[str]) -> list[dict[str, Any]]:
     """One score row per planner configuration over the stored BARN runs among ``run_ids``
-    (complete trials only; other runs are ignored)."""
+    (complete trials only; other runs are ignored); ``label`` names the configuration with
+    the parameters that differ from the planner's defaults (``drlvo[barn=True]``)."""
+    from navkit.eval.runner import planner_label
+
     groups: dict[str, list[str]] = {}
     configs: dict[str, EvalConfig] = {}
     worlds: dict[str, str] = {}
@@ -102,7 +105,8 @@ def barn_rows(store: Any, run_ids: Sequence[str]) -> list[dict[str, Any]]:
         score = score_runs(runs).overall
         n = len(outcomes)
         rows.append({
-            "planner": cfg.planner, "worlds": score.worlds, "runs": n,
+            "planner": cfg.planner, "label": planner_label(cfg), "worlds": score.worlds,
+            "runs": n,
             "perception": cfg.perception,
             "barn_score": round(score.mean, 4), "barn_score_low": round(score.low, 4),
             "barn_score_high": round(score.high, 4),
@@ -122,7 +126,7 @@ def barn_table_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     def f(v: Any, nd: int = 3) -> str:
         return "-" if v is None else f"{float(v):.{nd}f}"
 
-    return [{"planner": r["planner"], "worlds": r["worlds"], "runs": r["runs"],
+    return [{"planner": r.get("label") or r["planner"], "worlds": r["worlds"], "runs": r["runs"],
              "barn_score": f"{f(r['barn_score'], 4)} [{f(r['barn_score_low'], 4)},"
                            f"{f(r['barn_score_high'], 4)}]",
              "success": f(r["success_rate"], 2), "collision": f(r["collision_rate"], 2),

@@ -22,14 +22,15 @@ the imitation machinery of the crowd pipeline (:mod:`navkit.learning.imitation`)
   ``barn-349``) is never used;
 - **stages** (resumable, each in a folder under ``--out``): ``demos`` (the teacher drives every
   training world once), ``fit`` (the init file, the shipped crowd policy, regressed on the
-  demonstrations), ``dagger`` rounds (the learner drives a world with probability
-  ``1 - beta``, the teacher labels, the learner is refitted on everything so far); the file
-  kept is the one with the best BARN score (:mod:`navkit.eval.barn_score`) on the held-out
-  worlds, the init file included.
+  demonstrations), ``dagger`` rounds (the best file so far drives a world with probability
+  ``1 - beta``, the teacher otherwise, the teacher labels every decision, and that file is
+  refitted on everything so far); the runs the teacher drove and failed are left out of the
+  fits (:func:`teacher_successes`); the file kept is the one with the best BARN score
+  (:mod:`navkit.eval.barn_score`) on the held-out worlds, the init file included.
 
 Imitation only, no PPO: the teacher's labels are what the crowd-trained policy lacks here,
-and a BARN run is a single short leg, so demonstrations are cheap (about 0.3 s of wall time a
-run for dwa, 1 s for drlvo, on two cores).
+and a BARN run is a single leg of at most 100 s, so a round of 270 runs takes minutes
+(docs/barn.md gives the measured times).
 """
 
 from __future__ import annotations
@@ -52,7 +53,6 @@ from navkit.learning.imitation import (
     fit_policy,
     no_progress,
     pool_map,
-    shard_files,
     write_shard,
 )
 
@@ -171,12 +171,12 @@ def barn_selection_score(weights: Path, runs: int = 2, workers: int = 2,
 class BarnTrainingConfig:
     """Sizes of ``navkit train barn`` (the defaults are what made the shipped file)."""
 
-    fit_epochs: int = 4
-    dagger_rounds: int = 3
+    fit_epochs: int = 2
+    dagger_rounds: int = 2
     dagger_betas: tuple[float, ...] = (0.5, 0.25)
     """the teacher's share of the runs in the first rounds; 0 after them"""
     dagger_epochs: int = 2
-    lr: float = 5e-4
+    lr: float = 2e-4
     """fine-tuning learning rate (cosine to a tenth of it over each fit)"""
     select_runs: int = 2
     """runs in each held-out world when selecting"""
@@ -188,6 +188,21 @@ class BarnTrainingConfig:
     threads: int = 2
     """torch threads of the fits"""
     seed: int = 0
+    stop_weight: float = 1.0
+    """weight of the stop labels (:class:`~navkit.learning.imitation.FitConfig`): 1, the
+    plain MSE; the crowd pipeline's 3 is about waiting for pedestrians, and there are none"""
+
+
+def teacher_successes(out_dir: Path) -> list[Path]:
+    """The shards of ``out_dir`` to learn from: every run the learner drove (its states are
+    what DAgger is for), and the runs the teacher drove to the goal; a teacher run that
+    stalled to the timeout or collided is left out (in the first sitting its 29 stalled
+    runs held a fifth of the demonstrations, most of them standing still)."""
+    meta = json.loads((out_dir / "collect.json").read_text())
+    keep = [Path(f) for f, rec in meta["shards"].items()
+            if all(leg["driver"] == "learner" or leg["outcome"] == "success"
+                   for leg in rec["legs"])]
+    return sorted(keep, key=lambda p: p.name)
 
 
 def _summary(stage: Path) -> dict[str, Any] | None:
@@ -215,6 +230,7 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
                              {"command": command, "config": asdict(cfg), "init": str(init),
                               "machine": machine_info(), "rounds": [], "scores": {},
                               "wall_s": 0.0})
+    state["config"] = asdict(cfg)  # a sitting may change the sizes of the stages still to run
     t0, wall0 = time.perf_counter(), float(state["wall_s"])
 
     def save() -> None:
@@ -246,27 +262,30 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
                     "barn demos (runs)", worker=_ViewJobs(str(init)),
                     tasks_per_worker=TASKS_PER_WORKER)
     state["demos"] = {k: demos.get(k) for k in ("samples", "wall_s", "teacher_success")}
-    files = shard_files(out / "demos")
-    fit = FitConfig(epochs=cfg.fit_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1, seed=cfg.seed)
+    files = teacher_successes(out / "demos")
+    fit = FitConfig(epochs=cfg.fit_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1, seed=cfg.seed,
+                    stop_weight=cfg.stop_weight)
     fit_policy(out / "fit", files, fit, "drlvo", init=init, threads=cfg.threads,
                progress=progress, desc="barn fit (batches)", features=BARN_FEATURES)
-    learner = out / "fit" / f"epoch-{cfg.fit_epochs}.pt"
-    keep("fit", learner)
+    keep("fit", out / "fit" / f"epoch-{cfg.fit_epochs}.pt")
     for r in range(1, cfg.dagger_rounds + 1):
         rdir = out / f"round-{r}"
+        rdir.mkdir(exist_ok=True)
+        learner = rdir / "learner.pt"  # the best so far drives and is refitted
+        if not learner.exists():
+            shutil.copyfile(out / "best.pt", learner)
         beta = cfg.dagger_betas[r - 1] if r - 1 < len(cfg.dagger_betas) else 0.0
         meta = collect(rdir / "data", barn_trials(train, r), str(learner), beta, cfg.workers,
                        progress, f"barn dagger round {r} (runs)", worker=_ViewJobs(str(init)),
                        tasks_per_worker=TASKS_PER_WORKER)
-        files += shard_files(rdir / "data")
+        files += teacher_successes(rdir / "data")
         fit = FitConfig(epochs=cfg.dagger_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1,
-                        seed=cfg.seed + r)
+                        seed=cfg.seed + r, stop_weight=cfg.stop_weight)
         fitted = fit_policy(rdir / "fit", files, fit, "drlvo", init=learner,
                             threads=cfg.threads, progress=progress,
                             desc=f"barn dagger round {r} fit (batches)",
                             features=BARN_FEATURES)
-        learner = rdir / "fit" / f"epoch-{cfg.dagger_epochs}.pt"
-        keep(f"round-{r}", learner)
+        keep(f"round-{r}", rdir / "fit" / f"epoch-{cfg.dagger_epochs}.pt")
         if len(state["rounds"]) < r:
             state["rounds"].append({"round": r, "beta": beta, "samples": meta["samples"],
                                     "samples_total": fitted["samples"],
@@ -304,4 +323,4 @@ def ship_barn(out: Path, dest: Path | None = None) -> Path:
 
 __all__ = ["BARN_DEPLOYMENT", "BARN_FEATURES", "BARN_SEED", "BARN_TEACHER", "BarnTrainingConfig",
            "barn_selection_score", "barn_task", "barn_trials", "barn_worlds", "ship_barn",
-           "train_barn"]
+           "teacher_successes", "train_barn"]

@@ -160,6 +160,10 @@ def test_render_a_leg(filled, tmp_path):
     (["--planner", "test-seek", "--on-collision", "bounce"],
      "--on-collision bounce: choose one of end, continue"),
     (["--planner", "test-seek", "-P", "other/x=1"], "'other' is not one of the planners"),
+    (["--planner", "pure-pursuit[max_speed=0.3"], "with the closing bracket last"),
+    (["--planner", "pure-pursuit[max_speed]"], "'max_speed' is not key=value"),
+    (["--planner", "pure-pursuit[max_speed=0.3]", "-P", "max_speed=0.2"], "given twice"),
+    (["--planner", "pure-pursuit[max_sped=0.3]"], "unknown parameter 'max_sped'"),
 ])
 def test_bad_input_is_a_clear_message(tmp_path, args, message):
     base = ["eval", "--goals", "1", "--trials", "1", "--store", str(tmp_path / "s")]
@@ -285,3 +289,14 @@ def test_a_world_file_is_named_by_its_scenario_and_identified_by_its_content(tmp
     pl = prepare("test-seek", str(lobby), 2, "ground-truth", 1)
     assert pl.config.world.startswith("lobby@") and len(pl.config.world) == len("lobby@") + 8
     assert prepare("test-seek", "lobby", 2, "ground-truth", 1).config.world == "lobby"
+
+
+def test_one_planner_twice_with_parameters_of_its_own(tmp_path):
+    """``-p NAME[key=value]``: two configurations of one planner in one command, each its own
+    run and row, labelled with the parameters that differ from the defaults."""
+    res = _eval(tmp_path / "s", planner=("pure-pursuit", "pure-pursuit[max_speed=0.3]"))
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.stdout)
+    assert [r["label"] for r in rows] == ["pure-pursuit", "pure-pursuit[max_speed=0.3]"]
+    assert rows[0]["run_id"] != rows[1]["run_id"]
+    assert rows[1]["avg_speed_mps"] <= 0.3 < rows[0]["avg_speed_mps"]
