@@ -254,6 +254,8 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
         if best is None or s["barn_score"] > best["barn_score"]:
             state["best"] = s | {"label": label}
             shutil.copyfile(weights, out / "best.pt")
+        elif not (out / "best.pt").exists():  # interrupted between the score and the copy
+            shutil.copyfile(best["file"], out / "best.pt")
         save()
 
     train = barn_worlds(holdout=False)[:cfg.train_worlds]
