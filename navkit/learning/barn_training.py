@@ -39,6 +39,7 @@ import json
 import shutil
 import time
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -109,13 +110,14 @@ def _drlvo(weights: str) -> Any:
     return DRLVOPlanner(weights=weights, threads=1, **BARN_DEPLOYMENT)
 
 
-def _labelled_barn_run(job: tuple[TrialSpec, str | None, float, str, str]) -> dict[str, Any]:
+def _labelled_barn_run(job: tuple[TrialSpec, str | None, float, str], view_weights: str
+                       ) -> dict[str, Any]:
     """Worker: one labelled BARN run -> a shard. ``job``: the run, the learner's weight file
-    (None: the teacher drives), beta, the shard path and the student view's weight file (the
-    learner's, or the init file when the teacher drives: only its feature config is read)."""
+    (None: the teacher drives), beta and the shard path; ``view_weights``: the student view's
+    file when the teacher drives (only its feature config is read)."""
     from navkit.eval.protocol import resolve_planner, run_trial
 
-    spec, learner_weights, beta, out, view_weights = job
+    spec, learner_weights, beta, out = job
     learner = _drlvo(learner_weights) if learner_weights else None
     student = learner if learner is not None else _drlvo(view_weights)
     rec = LabellingPlanner(resolve_planner(BARN_TEACHER)(), learner, beta, seed=spec.seed,
@@ -123,17 +125,6 @@ def _labelled_barn_run(job: tuple[TrialSpec, str | None, float, str, str]) -> di
     result = run_trial(barn_task(spec, {"weights": view_weights, **BARN_DEPLOYMENT}),
                        planner=rec)
     return write_shard(rec, result, spec, out)
-
-
-class _ViewJobs:
-    """A collect worker that appends the student view's weight file to each job (picklable:
-    a module-level class)."""
-
-    def __init__(self, view_weights: str):
-        self.view_weights = view_weights
-
-    def __call__(self, job: tuple[TrialSpec, str | None, float, str]) -> dict[str, Any]:
-        return _labelled_barn_run((*job, self.view_weights))
 
 
 def _scored_run(job: tuple[TrialSpec, str]) -> dict[str, Any]:
@@ -169,7 +160,7 @@ def barn_selection_score(weights: Path, runs: int = 2, workers: int = 2,
 
 @dataclass
 class BarnTrainingConfig:
-    """Sizes of ``navkit train barn`` (the defaults are what made the shipped file)."""
+    """Sizes of ``navkit train barn`` (the defaults are those of docs/barn.md's run)."""
 
     fit_epochs: int = 2
     dagger_rounds: int = 2
@@ -203,11 +194,6 @@ def teacher_successes(out_dir: Path) -> list[Path]:
             if all(leg["driver"] == "learner" or leg["outcome"] == "success"
                    for leg in rec["legs"])]
     return sorted(keep, key=lambda p: p.name)
-
-
-def _summary(stage: Path) -> dict[str, Any] | None:
-    p = stage / "summary.json"
-    return json.loads(p.read_text()) if p.exists() else None
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> dict[str, Any]:
@@ -259,9 +245,10 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
         save()
 
     train = barn_worlds(holdout=False)[:cfg.train_worlds]
+    label_run = partial(_labelled_barn_run, view_weights=str(init))
     keep("init", init)
     demos = collect(out / "demos", barn_trials(train, 0), None, 1.0, cfg.workers, progress,
-                    "barn demos (runs)", worker=_ViewJobs(str(init)),
+                    "barn demos (runs)", worker=label_run,
                     tasks_per_worker=TASKS_PER_WORKER)
     state["demos"] = {k: demos.get(k) for k in ("samples", "wall_s", "teacher_success")}
     files = teacher_successes(out / "demos")
@@ -278,7 +265,7 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
             shutil.copyfile(out / "best.pt", learner)
         beta = cfg.dagger_betas[r - 1] if r - 1 < len(cfg.dagger_betas) else 0.0
         meta = collect(rdir / "data", barn_trials(train, r), str(learner), beta, cfg.workers,
-                       progress, f"barn dagger round {r} (runs)", worker=_ViewJobs(str(init)),
+                       progress, f"barn dagger round {r} (runs)", worker=label_run,
                        tasks_per_worker=TASKS_PER_WORKER)
         files += teacher_successes(rdir / "data")
         fit = FitConfig(epochs=cfg.dagger_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1,
@@ -305,10 +292,10 @@ def ship_barn(out: Path, dest: Path | None = None) -> Path:
     from navkit.learning import WEIGHTS_DIR
     from navkit.learning.weight_files import load_policy, write_manifest_entry
 
-    summary = _summary(out)
-    if summary is None:
+    if not (out / "summary.json").exists():
         raise FileNotFoundError(f"{out / 'summary.json'} not found: run `navkit train barn "
                                 f"--out {out}` to the end first")
+    summary = json.loads((out / "summary.json").read_text())
     dest = dest or WEIGHTS_DIR
     _, _, info = load_policy(out / "best.pt", check_manifest=False)
     target = dest / f"drlvo-barn-{info['network']}.pt"

@@ -466,7 +466,7 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
     params = {"weights": str(weights), "network": info["network"], "threads": 1}
     legs: list[dict[str, Any]] = []
     pool_map(_scored_trial, [(kind, params, peds, goals, t) for t in range(trials)], workers,
-              legs.extend)
+             legs.extend)
     n = max(1, len(legs))
     speeds = [leg["speed"] for leg in legs if leg["speed"] is not None]
     return {"legs": len(legs),

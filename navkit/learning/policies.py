@@ -146,14 +146,8 @@ class _WeightsPlanner(Planner):
 
     def _weights_path(self) -> Path:
         p = self.params
-        if p.weights:
-            return Path(p.weights)
-        network = p.network or self.default_network
-        if getattr(p, "barn", False) and p.barn_policy == "barn":
-            barn = default_weights(f"{self.kind}-barn", network)
-            if barn.is_file():
-                return barn
-        return default_weights(self.kind, network)
+        return Path(p.weights) if p.weights else default_weights(
+            self.kind, p.network or self.default_network)
 
     def data_digest(self) -> dict[str, str]:
         """The weight file's sha256 (a stored run is tied to the weights it ran)."""
@@ -195,6 +189,16 @@ class _LearnedPlanner(_WeightsPlanner):
                 model = fuse_batchnorm(model)
             _CACHE[key] = (model, for_inference(model, p.precision), feats, info)
         return _CACHE[key]
+
+    def _weights_path(self) -> Path:
+        """With ``barn`` and ``barn_policy="barn"`` and no ``weights``: the shipped
+        ``<kind>-barn-<network>.pt`` where there is one; otherwise as for every weight file."""
+        p = self.params
+        if p.barn and p.barn_policy == "barn" and not p.weights:
+            barn = default_weights(f"{self.kind}-barn", p.network or self.default_network)
+            if barn.is_file():
+                return barn
+        return super()._weights_path()
 
     def reset(self, robot: RobotSpec, goal: np.ndarray, *, seed: int | None = None) -> None:
         super().reset(robot, goal, seed=seed)
