@@ -265,9 +265,11 @@ def test_a_first_call_that_hangs_is_still_stopped(monkeypatch):
 
 
 def test_the_leg_limit(tmp_path):
-    res = _eval(tmp_path / "s", "--decision-timeout", "0", "--leg-timeout", "0.7")
+    # 2 s: the leg that does not block must finish within it on a loaded machine too (0.7 s
+    # was passed by both legs once while training ran beside the suite)
+    res = _eval(tmp_path / "s", "--decision-timeout", "0", "--leg-timeout", "2")
     assert res.exit_code == 0, res.output
-    assert "timeout: the leg ran past its 0.7 s wall-clock limit" in res.stderr
+    assert "timeout: the leg ran past its 2 s wall-clock limit" in res.stderr
 
 
 @pytest.mark.slow
