@@ -93,6 +93,11 @@ _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
                                   "pedestrians, the learner driving")
 
 
+_TEACHER_VIEW = typer.Option("mht", "--teacher-view",
+                             help="what the rvo teacher reads: mht (the learner's tracks) | "
+                                  "ground-truth (the true pedestrians)")
+
+
 def _imitation(workers: int, **overrides: Any) -> Any:
     from navkit.learning.pipeline import ImitationConfig
 
@@ -112,11 +117,12 @@ def _best_line(name: str, res: dict[str, Any], out: Path) -> str:
 
 @train_app.command("demos")
 def train_demos(out: Path = _OUT, trials: int = typer.Option(24, "--trials", min=1),
-                workers: int = _WORKERS) -> None:
+                teacher_view: str = _TEACHER_VIEW, workers: int = _WORKERS) -> None:
     """The teacher (rvo) drives labelled protocol trials in the training worlds."""
     from navkit.learning.pipeline import stage_demos
 
-    res = _stage(lambda p: stage_demos(out, _imitation(workers, demo_trials=trials), p))
+    res = _stage(lambda p: stage_demos(out, _imitation(workers, demo_trials=trials,
+                                                       teacher_view=teacher_view), p))
     typer.echo(f"demos: {res['trials']} trials, {res['samples']} samples, teacher success "
                f"{res['teacher_success']:.2f}, {res['wall_s']:.0f} s")
 
@@ -137,13 +143,14 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds",
                      crowd_rounds: int = _CROWD_ROUNDS,
                      trials: int = typer.Option(16, "--trials", min=1,
                                                 help="learner-driven trials per round"),
-                     workers: int = _WORKERS) -> None:
+                     teacher_view: str = _TEACHER_VIEW, workers: int = _WORKERS) -> None:
     """DAgger rounds from the CNN in --out: the learner drives, the teacher labels."""
     from navkit.learning.pipeline import stage_dagger
 
     res = _stage(lambda p: stage_dagger(out, _imitation(workers, dagger_rounds=rounds,
                                                         dagger_crowd_rounds=crowd_rounds,
-                                                        dagger_trials=trials), p))
+                                                        dagger_trials=trials,
+                                                        teacher_view=teacher_view), p))
     typer.echo(_best_line("dagger", res, out))
 
 
@@ -241,6 +248,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
               demo_trials: int = typer.Option(24, "--demo-trials", min=1),
               dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
               crowd_rounds: int = _CROWD_ROUNDS,
+              teacher_view: str = _TEACHER_VIEW,
               steps: int = _STEPS,
               a1_steps: int = typer.Option(300_000, "--a1-steps", min=1,
                                            help="PPO environment steps of each A1 stage"),
@@ -253,7 +261,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
                                               dagger_rounds=dagger_rounds,
                                               dagger_crowd_rounds=crowd_rounds,
-                                              network=network),
+                                              teacher_view=teacher_view, network=network),
                          ppo={"total_steps": steps}, a1_ppo={"total_steps": a1_steps})
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))

@@ -42,6 +42,7 @@ import numbers
 import time
 import traceback
 from collections.abc import Callable, Generator
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,7 +63,7 @@ from navkit.eval.perception import Perception, score_tracking
 from navkit.eval.task import TrialTask, leg_seed, resolve_planner, trial_seed
 from navkit.geometry import path_length
 from navkit.scenario import Scenario
-from navkit.sim.observe import ScanHistory, build_observation
+from navkit.sim.observe import ScanHistory, build_observation, tracks_in_robot_frame
 from navkit.world.pure_pursuit import PurePursuit
 
 # --------------------------------------------------------------------------- the loop
@@ -82,6 +83,9 @@ class StepView:
     outcome: str | None
 
 
+#: receives, before each decision, the Observation that ground-truth perception would have
+#: given (true pedestrians as tracks); for teachers with privileged pedestrians in training
+TruthSink = Callable[[Observation], None]
 Observer = Callable[[StepView], None]
 
 
@@ -143,6 +147,8 @@ class Trial:
                                      self.sim.rng("detector"))
         self.history.restart(self.snap.scan)
         self.perception.update(self.snap)
+        self.truth: Perception | None = None
+        """ground-truth perception for :meth:`truth_observation` (built at its first use)"""
         self.ped_radius = self.snap.ped_radius
         self.inflation = self.spec.radius + self.proto.path_margin_m
         self.mapper = None
@@ -246,11 +252,23 @@ class Trial:
         self.perception.reset()
         self.perception.update(self.snap)
 
+    def truth_observation(self, obs: Observation) -> Observation:
+        """``obs`` with the true pedestrians of the current snapshot as its tracks (what
+        ground-truth perception gives, fresh at this decision; robot frame by odometry). For
+        teachers in training only: a planner under evaluation never sees it."""
+        if self.truth is None:
+            self.truth = Perception("ground-truth", self.sim.static_map,
+                                    np.random.default_rng(0))
+        tracks = self.truth.update(self.snap)
+        return dataclasses.replace(obs, tracks=tracks_in_robot_frame(tracks, obs.pose))
+
     # -- one leg ---------------------------------------------------------------------------
 
-    def run_leg(self, planner: Any, leg: int, restarted: bool) -> LegResult:
+    def run_leg(self, planner: Any, leg: int, restarted: bool,
+                truth_to: TruthSink | None = None) -> LegResult:
         """Drive leg ``leg`` with ``planner`` (reset at the leg's start, asked at every
-        decision of :meth:`leg_steps`, its errors failing the leg)."""
+        decision of :meth:`leg_steps`, its errors failing the leg); ``truth_to``, when given,
+        receives :meth:`truth_observation` before each decision."""
         goal = self.goals[leg % len(self.goals)]
         reset_error = None
         try:
@@ -261,6 +279,8 @@ class Trial:
         try:
             obs = next(steps)
             while True:
+                if truth_to is not None:
+                    truth_to(self.truth_observation(obs))
                 tic = time.perf_counter()
                 try:
                     cmd = limits.act(planner, obs)
@@ -428,12 +448,14 @@ class Trial:
 
 def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None,
               observer: Observer | None = None, stop_after_leg: int | None = None,
-              planner: Any = None) -> TrialResult:
+              planner: Any = None, truth_to: TruthSink | None = None) -> TrialResult:
     """Run one trial; ``on_leg`` is called with each leg as soon as it ends.
 
     ``planner``: an already constructed planner to drive the trial instead of one built from
     the configuration (the training stages drive protocol trials with a recording planner);
-    it is not closed at the end.
+    it is not closed at the end. ``truth_to``: called before each decision with the
+    Observation under ground-truth perception (:meth:`Trial.truth_observation`), for a
+    training teacher with privileged pedestrians.
 
     Planner errors fail single legs. An error of the simulation itself (a bug, not the
     planner's doing) ends the trial: its remaining legs are returned ``aborted`` and the
@@ -461,7 +483,7 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
                 res.outcome = "error"
                 res.metrics["outcome"] = "error"
             else:
-                res = trial.run_leg(planner, leg, restarted)
+                res = trial.run_leg(planner, leg, restarted, truth_to)
             legs.append(res)
             if on_leg is not None:
                 on_leg(res)
@@ -485,4 +507,4 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
     return TrialResult(task.trial, legs, time.perf_counter() - tic, None)
 
 
-__all__ = ["Decision", "Observer", "StepView", "Trial", "run_trial"]
+__all__ = ["Decision", "Observer", "StepView", "Trial", "TruthSink", "run_trial"]

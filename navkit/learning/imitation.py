@@ -9,10 +9,14 @@ Observation to the teacher and records the learner's DRL-VO features of that sam
 Observation with the teacher's command as the label; the leg is driven by the teacher or by
 the learner.
 
-The teacher (``rvo``, :mod:`navkit.planners.rvo`) is the best classical planner under the
-protocol (0.88 success with MHT at lobby 35, docs/evaluation.md); it decides in ~0.2 ms and is
+The teacher (``rvo``, :mod:`navkit.planners.rvo`) is a strong classical planner under the
+protocol (0.83 success with MHT at lobby 35, docs/evaluation.md); it decides in ~0.2 ms and is
 a deterministic function of the Observation, so a regression can fit it without averaging
-modes, and it sees exactly what the learner sees (no privileged pedestrians).
+modes. It reads either the learner's Observation (``teacher_view="mht"``) or the same
+Observation with the true pedestrians as its tracks (``"ground-truth"``, privileged
+pedestrians as in Chen, Zhou, Koltun & Kraehenbuehl, "Learning by Cheating", CoRL 2019): the
+learner, which reads MHT tracks and the lidar, is then taught what a planner that knew where
+the pedestrians are would do.
 
 - demonstrations: the teacher drives every leg (the supervised CNN's data);
 - DAgger (Ross, Gordon & Bagnell, "A Reduction of Imitation Learning and Structured
@@ -45,6 +49,8 @@ from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.planners.base import Command, Planner
 
 TEACHER = "rvo"
+#: what the teacher reads: the learner's Observation (``mht``) or the true pedestrians
+TEACHER_VIEWS = ("mht", "ground-truth")
 #: Training worlds and their crowd-size ranges; ``office`` is the family of generated office
 #: floors (``office-<k>`` for trial k, :mod:`navkit.world.offices`). The unseen test worlds
 #: are never used.
@@ -163,13 +169,17 @@ def trial_task(spec: TrialSpec, planner: str = TEACHER, params: dict[str, Any] |
 class LabellingPlanner(Planner):
     """Drives a leg with the teacher or the learner and records, at every decision, the
     learner's features of the Observation and the teacher's command on it (normalised as the
-    policy's action, :func:`~navkit.learning.env.command_to_action`). Not registered."""
+    policy's action, :func:`~navkit.learning.env.command_to_action`). With ``privileged`` the
+    teacher decides on the ground-truth Observation that :meth:`see_truth` receives before
+    each decision (``run_trial(..., truth_to=rec.see_truth)``). Not registered."""
 
     def __init__(self, teacher: Planner, learner: Planner | None, beta: float, seed: int,
                  features: FeatureConfig | None = None, v_scale: float = 0.5,
-                 w_scale: float = 2.0, student: Any = None):
+                 w_scale: float = 2.0, student: Any = None, privileged: bool = False):
         super().__init__()
         self.teacher, self.learner, self.beta = teacher, learner, float(beta)
+        self.privileged = privileged
+        self.truth_obs_: Any = None
         #: a learned planner configured as it will be deployed (e.g. ``barn=True``): when
         #: given, its ``features_of`` and ``action_of`` record the sample instead of
         #: ``features``, ``v_scale`` and ``w_scale``
@@ -192,8 +202,18 @@ class LabellingPlanner(Planner):
         self.legs_driven_by.append("teacher" if teach else "learner")
         self.buffer.current_episode = len(self.legs_driven_by) - 1
 
+    def see_truth(self, obs: Any) -> None:
+        """The ground-truth Observation of the coming decision (used when privileged)."""
+        self.truth_obs_ = obs
+
     def act(self, obs: Any) -> Command:
-        label = self.teacher.act(obs)
+        if self.privileged:
+            if self.truth_obs_ is None or self.truth_obs_.step != obs.step:
+                raise RuntimeError("privileged teacher without the decision's ground truth: "
+                                   "run the trial with truth_to=see_truth")
+            label = self.teacher.act(self.truth_obs_)
+        else:
+            label = self.teacher.act(obs)
         if self.student is None:
             self.buffer.add(drlvo_features(obs, self.features),
                             command_to_action(label.v, label.w, self.v_scale, self.w_scale))
@@ -216,15 +236,29 @@ def _learner(weights: str | None) -> Planner | None:
     return get_planner(info["kind"])(weights=weights, network=info["network"], threads=1)
 
 
-def _labelled_trial(job: tuple[TrialSpec, str | None, float, str]) -> dict[str, Any]:
-    """Worker: one labelled training trial -> a shard file and its legs' outcomes."""
+def labelled_trial(job: tuple[TrialSpec, str | None, float, str],
+                   teacher_view: str = "mht") -> dict[str, Any]:
+    """Worker: one labelled training trial -> a shard file and its legs' outcomes; the
+    teacher reads ``teacher_view`` (:data:`TEACHER_VIEWS`)."""
     from navkit.eval.protocol import resolve_planner, run_trial
 
     spec, learner_weights, beta, out = job
     teacher = resolve_planner(TEACHER)()
-    rec = LabellingPlanner(teacher, _learner(learner_weights), beta, seed=spec.seed)
-    result = run_trial(trial_task(spec), planner=rec)
+    privileged = check_teacher_view(teacher_view)
+    rec = LabellingPlanner(teacher, _learner(learner_weights), beta, seed=spec.seed,
+                           privileged=privileged)
+    result = run_trial(trial_task(spec), planner=rec,
+                       truth_to=rec.see_truth if privileged else None)
     return write_shard(rec, result, spec, out)
+
+
+def check_teacher_view(view: str) -> bool:
+    """Whether ``view`` (one of :data:`TEACHER_VIEWS`) gives the teacher the true
+    pedestrians; an unknown view is a ValueError naming the choices."""
+    if view not in TEACHER_VIEWS:
+        raise ValueError(f"unknown teacher view {view!r}: choose one of "
+                         f"{', '.join(TEACHER_VIEWS)}")
+    return view == "ground-truth"
 
 
 def write_shard(rec: LabellingPlanner, result: Any, spec: TrialSpec, out: str
@@ -261,7 +295,7 @@ def pool_map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int,
 
 def collect(out_dir: Path, trials: Sequence[TrialSpec], learner: str | None, beta: float,
             workers: int = 2, progress: Progress = no_progress, desc: str = "collect",
-            worker: Callable[[Any], dict[str, Any]] = _labelled_trial,
+            worker: Callable[[Any], dict[str, Any]] = labelled_trial,
             tasks_per_worker: int = 8) -> dict[str, Any]:
     """Labelled trials into ``out_dir`` (one shard a trial, ``collect.json``); shards already
     there are kept, so an interrupted collection resumes. ``worker`` runs one job

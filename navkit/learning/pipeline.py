@@ -21,6 +21,7 @@ logs (``navkit plot training DIR``).
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
@@ -37,8 +38,10 @@ from navkit.learning.imitation import (
     FitConfig,
     append_log,
     better,
+    check_teacher_view,
     collect,
     fit_policy,
+    labelled_trial,
     no_progress,
     protocol_score,
     shard_files,
@@ -69,6 +72,10 @@ class ImitationConfig:
     dagger_crowd: tuple[int, int] = (25, 55)
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
+    teacher_view: str = "mht"
+    """what the teacher reads in the demonstrations and DAgger rounds: the learner's
+    Observation (``mht``) or the true pedestrians (``ground-truth``; see
+    :mod:`navkit.learning.imitation`)"""
     select_trials: int = 4
     """selection trials at lobby 35 (100 legs: a standard error of about 0.04; 50 legs, the
     earlier default, about 0.06, more than the differences between rounds)"""
@@ -103,6 +110,13 @@ def _score(stage: Path, weights: Path, kind: str, cfg: ImitationConfig,
     return cache[label]
 
 
+def _labeller(cfg: ImitationConfig) -> Callable[[Any], dict[str, Any]]:
+    """The collection worker of the imitation stages, its teacher reading
+    ``cfg.teacher_view`` (checked here, before any worker starts)."""
+    check_teacher_view(cfg.teacher_view)
+    return functools.partial(labelled_trial, teacher_view=cfg.teacher_view)
+
+
 def stage_demos(out: Path, cfg: ImitationConfig,
                 progress: Progress = no_progress) -> dict[str, Any]:
     stage = out / "demos"
@@ -110,8 +124,10 @@ def stage_demos(out: Path, cfg: ImitationConfig,
     if done:
         return done
     trials = training_trials(cfg.demo_trials, 0, cfg.legs_per_trial)
-    meta = collect(stage, trials, None, 1.0, cfg.workers, progress, "demos (trials)")
+    meta = collect(stage, trials, None, 1.0, cfg.workers, progress, "demos (trials)",
+                   worker=_labeller(cfg))
     return _write_summary(stage, {"stage": "demos", "trials": len(trials),
+                                  "teacher_view": cfg.teacher_view,
                                   "samples": meta["samples"], "wall_s": meta["wall_s"],
                                   "teacher_success": meta["teacher_success"]})
 
@@ -176,7 +192,7 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         if not learner.exists():
             shutil.copyfile(stage / "best.pt", learner)
         meta = collect(rdir / "data", trials, str(learner), beta, cfg.workers, progress,
-                       f"dagger round {r} (trials)")
+                       f"dagger round {r} (trials)", worker=_labeller(cfg))
         files += shard_files(rdir / "data")
         network = (_summary(out / "cnn") or {}).get("config", {}).get("network", cfg.network)
         fit = FitConfig(network=network, epochs=cfg.dagger_epochs, lr=cfg.dagger_lr,
