@@ -154,10 +154,11 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds",
     typer.echo(_best_line("dagger", res, out))
 
 
-def _ppo(kind: str, out: Path, steps: int, workers: int) -> None:
+def _ppo(kind: str, out: Path, steps: int, workers: int, teacher_view: str) -> None:
     from navkit.learning.pipeline import PipelineConfig, stage_ppo
 
-    cfg = PipelineConfig(imitation=_imitation(workers), ppo={"total_steps": steps})
+    cfg = PipelineConfig(imitation=_imitation(workers, teacher_view=teacher_view),
+                         ppo={"total_steps": steps})
     res = _stage(lambda p: stage_ppo(out, kind, cfg, p))
     typer.echo(_best_line(kind, res, out))
 
@@ -166,15 +167,17 @@ _STEPS = typer.Option(400_000, "--steps", min=1, help="PPO environment steps")
 
 
 @train_app.command("drlvo")
-def train_drlvo(out: Path = _OUT, steps: int = _STEPS, workers: int = _WORKERS) -> None:
+def train_drlvo(out: Path = _OUT, steps: int = _STEPS, teacher_view: str = _TEACHER_VIEW,
+                workers: int = _WORKERS) -> None:
     """PPO with the full DRL-VO reward, from the DAgger policy in --out."""
-    _ppo("drlvo", out, steps, workers)
+    _ppo("drlvo", out, steps, workers, teacher_view)
 
 
 @train_app.command("drl")
-def train_drl(out: Path = _OUT, steps: int = _STEPS, workers: int = _WORKERS) -> None:
+def train_drl(out: Path = _OUT, steps: int = _STEPS, teacher_view: str = _TEACHER_VIEW,
+              workers: int = _WORKERS) -> None:
     """PPO without the velocity-obstacle reward r_d (the DRL ablation)."""
-    _ppo("drl", out, steps, workers)
+    _ppo("drl", out, steps, workers, teacher_view)
 
 
 _A1_STEPS = typer.Option(300_000, "--steps", min=1, help="PPO environment steps (decisions "

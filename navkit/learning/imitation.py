@@ -166,20 +166,46 @@ def trial_task(spec: TrialSpec, planner: str = TEACHER, params: dict[str, Any] |
 # --------------------------------------------------------------------------- labelling
 
 
+class TeacherLabels:
+    """The teacher's command at each decision, on the learner's Observation or, with
+    ``privileged``, on the ground-truth Observation that :meth:`see_truth` received for the
+    same decision (``run_trial(..., truth_to=labels.see_truth)``)."""
+
+    def __init__(self, teacher: Planner, privileged: bool = False):
+        self.teacher, self.privileged = teacher, privileged
+        self.truth_obs_: Any = None
+
+    def see_truth(self, obs: Any) -> None:
+        """The ground-truth Observation of the coming decision."""
+        self.truth_obs_ = obs
+
+    @property
+    def truth_to(self) -> Callable[[Any], None] | None:
+        """What ``run_trial`` hands the ground truth to (None: not privileged)."""
+        return self.see_truth if self.privileged else None
+
+    def label(self, obs: Any) -> Command:
+        if not self.privileged:
+            return self.teacher.act(obs)
+        if self.truth_obs_ is None or self.truth_obs_.step != obs.step:
+            raise RuntimeError("privileged teacher without the decision's ground truth: run "
+                               "the trial with truth_to=see_truth")
+        return self.teacher.act(self.truth_obs_)
+
+
 class LabellingPlanner(Planner):
     """Drives a leg with the teacher or the learner and records, at every decision, the
     learner's features of the Observation and the teacher's command on it (normalised as the
     policy's action, :func:`~navkit.learning.env.command_to_action`). With ``privileged`` the
-    teacher decides on the ground-truth Observation that :meth:`see_truth` receives before
-    each decision (``run_trial(..., truth_to=rec.see_truth)``). Not registered."""
+    teacher decides on the true pedestrians (:class:`TeacherLabels`; run the trial with
+    ``truth_to=rec.labels.truth_to``). Not registered."""
 
     def __init__(self, teacher: Planner, learner: Planner | None, beta: float, seed: int,
                  features: FeatureConfig | None = None, v_scale: float = 0.5,
                  w_scale: float = 2.0, student: Any = None, privileged: bool = False):
         super().__init__()
         self.teacher, self.learner, self.beta = teacher, learner, float(beta)
-        self.privileged = privileged
-        self.truth_obs_: Any = None
+        self.labels = TeacherLabels(teacher, privileged)
         #: a learned planner configured as it will be deployed (e.g. ``barn=True``): when
         #: given, its ``features_of`` and ``action_of`` record the sample instead of
         #: ``features``, ``v_scale`` and ``w_scale``
@@ -202,18 +228,8 @@ class LabellingPlanner(Planner):
         self.legs_driven_by.append("teacher" if teach else "learner")
         self.buffer.current_episode = len(self.legs_driven_by) - 1
 
-    def see_truth(self, obs: Any) -> None:
-        """The ground-truth Observation of the coming decision (used when privileged)."""
-        self.truth_obs_ = obs
-
     def act(self, obs: Any) -> Command:
-        if self.privileged:
-            if self.truth_obs_ is None or self.truth_obs_.step != obs.step:
-                raise RuntimeError("privileged teacher without the decision's ground truth: "
-                                   "run the trial with truth_to=see_truth")
-            label = self.teacher.act(self.truth_obs_)
-        else:
-            label = self.teacher.act(obs)
+        label = self.labels.label(obs)
         if self.student is None:
             self.buffer.add(drlvo_features(obs, self.features),
                             command_to_action(label.v, label.w, self.v_scale, self.w_scale))
@@ -247,8 +263,7 @@ def labelled_trial(job: tuple[TrialSpec, str | None, float, str],
     privileged = check_teacher_view(teacher_view)
     rec = LabellingPlanner(teacher, _learner(learner_weights), beta, seed=spec.seed,
                            privileged=privileged)
-    result = run_trial(trial_task(spec), planner=rec,
-                       truth_to=rec.see_truth if privileged else None)
+    result = run_trial(trial_task(spec), planner=rec, truth_to=rec.labels.truth_to)
     return write_shard(rec, result, spec, out)
 
 

@@ -164,6 +164,11 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
     done = _summary(stage)
     if done:
         return done
+    demos_view = (_summary(out / "demos") or {}).get("teacher_view", "mht")
+    if demos_view != cfg.teacher_view:
+        raise ValueError(f"{out / 'demos'}: its teacher read {demos_view!r}, these DAgger "
+                         f"rounds would read {cfg.teacher_view!r}: pass --teacher-view "
+                         f"{demos_view} or start a new --out folder")
     stage.mkdir(parents=True, exist_ok=True)
     state_path = stage / "state.json"
     state = json.loads(state_path.read_text()) if state_path.exists() else {
@@ -300,7 +305,8 @@ def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no
     assert dagger is not None
     ppo = PPOConfig(**{"workers": cfg.imitation.workers, "threads": cfg.imitation.threads,
                        "select_trials": cfg.imitation.select_trials,
-                       "select_goals": cfg.imitation.select_goals, **cfg.ppo})
+                       "select_goals": cfg.imitation.select_goals,
+                       "teacher_view": cfg.imitation.teacher_view, **cfg.ppo})
     return train_ppo(out, kind, out / "dagger" / "best.pt", ppo, progress,
                      init_score=dagger["best"])
 

@@ -98,6 +98,9 @@ class PPOConfig:
     noise_tau_s: float = 0.0
     """correlation time of DRL-VO's exploration noise [s]; 0: a fresh draw at every decision
     (:class:`~navkit.learning.rollouts.RolloutPlanner`)"""
+    teacher_view: str = "mht"
+    """what the teacher of the imitation term reads: ``mht`` (the learner's Observation) or
+    ``ground-truth`` (the true pedestrians; :class:`~navkit.learning.imitation.TeacherLabels`)"""
     select_every: int = 6
     """iterations between selections (2 x 25 lobby legs each)"""
     select_trials: int = 2
@@ -234,8 +237,8 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
         specs = training_trials(cfg.trials_per_iter, first, cfg.legs_per_trial)
         roll_dir = stage / "rollouts"
         roll_dir.mkdir(exist_ok=True)
-        jobs = [(str(current), s, kind, str(roll_dir / f"{s.seed}.npz"), cfg.noise_tau_s)
-                for s in specs]
+        jobs = [(str(current), s, kind, str(roll_dir / f"{s.seed}.npz"), cfg.noise_tau_s,
+                 cfg.teacher_view) for s in specs]
         results = (pool.map(run_rollout_trial, jobs) if pool is not None
                    else [run_rollout_trial(j) for j in jobs])
         results.sort(key=lambda r: r["seed"])

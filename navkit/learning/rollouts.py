@@ -34,7 +34,7 @@ from navkit.learning.a1_env import at_decision_rate
 from navkit.learning.demos import DemoBuffer, DemoSet
 from navkit.learning.env import action_to_command, command_to_action
 from navkit.learning.features import FeatureConfig, drlvo_features
-from navkit.learning.imitation import TEACHER, trial_task
+from navkit.learning.imitation import TEACHER, TeacherLabels, check_teacher_view, trial_task
 from navkit.learning.rewards import (
     RewardConfig,
     leg_end_reward,
@@ -58,10 +58,10 @@ class RolloutPlanner(Planner):
     Raffin, Kober & Stulp, "Smooth Exploration for Robotic Reinforcement Learning", CoRL 2021,
     and Eberhard et al., "Pink Noise Is All You Need", ICLR 2023)."""
 
-    def __init__(self, model: Any, log_std: np.ndarray, teacher: Planner, seed: int,
+    def __init__(self, model: Any, log_std: np.ndarray, teacher: TeacherLabels, seed: int,
                  reward: RewardConfig, noise_tau_s: float = 0.0):
         super().__init__()
-        self.model, self.log_std, self.teacher = model, np.asarray(log_std), teacher
+        self.model, self.log_std, self.view = model, np.asarray(log_std), teacher
         self.rng = np.random.default_rng(seed)
         self.noise_tau_s = float(noise_tau_s)
         self.noise_: np.ndarray | None = None
@@ -77,7 +77,7 @@ class RolloutPlanner(Planner):
 
     def reset(self, robot: Any, goal: np.ndarray, *, seed: int | None = None) -> None:
         super().reset(robot, goal, seed=seed)
-        self.teacher.reset(robot, goal, seed=seed)
+        self.view.teacher.reset(robot, goal, seed=seed)
         self.episodes += 1
         self.buffer.current_episode = self.episodes
         self.prev_dist_: float | None = None
@@ -90,7 +90,7 @@ class RolloutPlanner(Planner):
             self.rewards.append(step_reward(self.prev_dist_, obs, self.reward).total)
             self.dones.append(False)
         self.prev_dist_ = float(np.hypot(*obs.goal))
-        label = self.teacher.act(obs)
+        label = self.view.label(obs)
         f = drlvo_features(obs, self.features)
         with torch.no_grad():
             mean = self.model(torch.from_numpy(f.flat()[None]))[0].numpy()
@@ -131,9 +131,9 @@ class A1RolloutPlanner(Planner):
     teacher's command as the nearest A1 action (:func:`~navkit.learning.a1.action_of`) and
     the A1 reward of the transition it ends. Not registered."""
 
-    def __init__(self, model: Any, kind: str, teacher: Planner, seed: int):
+    def __init__(self, model: Any, kind: str, teacher: TeacherLabels, seed: int):
         super().__init__()
-        self.model, self.kind, self.teacher = model, kind, teacher
+        self.model, self.kind, self.view = model, kind, teacher
         self.labels: list[Any] = []
         self.rng = np.random.default_rng(seed)
         self.observation = A1ObservationConfig()
@@ -149,12 +149,12 @@ class A1RolloutPlanner(Planner):
 
     def reset(self, robot: Any, goal: np.ndarray, *, seed: int | None = None) -> None:
         super().reset(robot, goal, seed=seed)
-        self.teacher.reset(robot, goal, seed=seed)
+        self.view.teacher.reset(robot, goal, seed=seed)
 
     def act(self, obs: Any) -> Command:
         import torch
 
-        label = self.teacher.act(obs)
+        label = self.view.label(obs)
         self.labels.append(action_of(self.kind, label.v, label.w, obs.robot.v_max,
                                      obs.robot.w_max))
         if self.reward.started:
@@ -202,15 +202,17 @@ def _transitions(rec: Any, n: int) -> dict[str, np.ndarray]:
             "done": np.asarray(rec.dones[:n], bool), "v": np.asarray(rec.speeds, np.float32)}
 
 
-def run_rollout_trial(job: tuple[str, Any, str, str, float]) -> dict[str, Any]:
+def run_rollout_trial(job: tuple[str, Any, str, str, float, str]) -> dict[str, Any]:
     """Worker: one protocol trial with the policy in ``weights`` -> transitions file; ``job``
-    is (weights, trial spec, kind, output file, exploration-noise correlation time [s])."""
+    is (weights, trial spec, kind, output file, exploration-noise correlation time [s], what
+    the teacher reads (:data:`~navkit.learning.imitation.TEACHER_VIEWS`))."""
     import torch
 
     from navkit.eval.protocol import TrialResult, resolve_planner, run_trial
     from navkit.learning.weight_files import load_policy
 
-    weights, spec, kind, out, noise_tau_s = job
+    weights, spec, kind, out, noise_tau_s, teacher_view = job
+    teacher = TeacherLabels(resolve_planner(TEACHER)(), check_teacher_view(teacher_view))
     torch.set_num_threads(1)
     model, _, _ = load_policy(weights, check_manifest=False)
     try:
@@ -221,11 +223,11 @@ def run_rollout_trial(job: tuple[str, Any, str, str, float]) -> dict[str, Any]:
     def run(rec: Any, task: Any) -> Any:
         if task is None:
             return TrialResult(0, [], 0.0, built)
-        return run_trial(task, planner=rec, on_leg=rec.end_leg)
+        return run_trial(task, planner=rec, on_leg=rec.end_leg, truth_to=teacher.truth_to)
 
     rec: Any
     if kind in A1_KINDS:
-        rec = A1RolloutPlanner(model, kind, resolve_planner(TEACHER)(), spec.seed)
+        rec = A1RolloutPlanner(model, kind, teacher, spec.seed)
         result = run(rec, at_decision_rate(task) if task is not None else None)
         n = len(rec.actions)
         as_actions = ((lambda a: np.asarray(a, np.int64)) if model.discrete
@@ -235,8 +237,7 @@ def run_rollout_trial(job: tuple[str, Any, str, str, float]) -> dict[str, Any]:
     else:
         log_std = model.log_std.detach().numpy().copy()
         reward = protocol_reward_config(kind == "drlvo")
-        rec = RolloutPlanner(model, log_std, resolve_planner(TEACHER)(), spec.seed, reward,
-                             noise_tau_s)
+        rec = RolloutPlanner(model, log_std, teacher, spec.seed, reward, noise_tau_s)
         result = run(rec, task)
         n = len(rec.actions)
         arrays = rec.buffer.arrays() | {

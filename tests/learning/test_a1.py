@@ -411,7 +411,7 @@ def test_a_rollout_trial_that_fails_before_any_decision_gives_empty_arrays(
         0, [], 0.0, "trial failed: ValueError: crowd: no free place"))
     out = tmp_path / "r.npz"
     res = rollouts.run_rollout_trial((str(a1_weights("a1-rd")), TrialSpec("lobby", 2, 1, 5),
-                                      "a1-rd", str(out), 0.0))
+                                      "a1-rd", str(out), 0.0, "mht"))
     data = np.load(out)
     assert res["steps"] == 0 and res["error"].startswith("trial failed")
     assert data["obs"].shape == (0, 106) and data["taken"].shape == (0,)
@@ -430,7 +430,7 @@ def test_a_rollout_trial_whose_world_cannot_be_built_is_an_empty_trial(
     monkeypatch.setattr(rollouts, "trial_task", broken)
     weights = a1_weights(kind) if kind == "a1-rc" else weights_file("drlvo", "cpu")
     res = rollouts.run_rollout_trial((str(weights), TrialSpec("office-7", 20, 10, 5), kind,
-                                      str(tmp_path / "r.npz"), 0.0))
+                                      str(tmp_path / "r.npz"), 0.0, "mht"))
     assert res["steps"] == 0 and res["legs"] == []
     assert res["error"] == "world 'office-7' cannot be built: high - low < 0"
     assert np.load(tmp_path / "r.npz")["reward"].shape == (0,)
