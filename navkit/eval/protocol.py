@@ -37,12 +37,12 @@ ends and the results :mod:`navkit.eval.outcomes`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import time
 import traceback
 from collections.abc import Callable, Generator
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 

@@ -60,8 +60,8 @@ def test_a_privileged_labeller_gives_the_teacher_the_truth_and_the_learner_mht()
     rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0, privileged=True)
     result = run_trial(_task(), planner=rec, truth_to=rec.labels.truth_to, stop_after_leg=0)
     assert result.legs and len(spy_teacher.seen) == len(spy_learner.seen) == len(rec.buffer)
-    counts = [(len(t.tracks), len(m.tracks)) for t, m in zip(spy_teacher.seen,
-                                                             spy_learner.seen)]
+    counts = [(len(t.tracks), len(m.tracks))
+              for t, m in zip(spy_teacher.seen, spy_learner.seen, strict=True)]
     assert all(t == 12 for t, _ in counts)  # the teacher sees every pedestrian
     assert any(m < t for t, m in counts)  # the tracker misses some at times
     # the recorded features are the learner's, of the MHT Observation: the pedestrian cells
