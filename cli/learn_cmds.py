@@ -95,7 +95,8 @@ _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
 
 _TEACHER_VIEW = typer.Option("mht", "--teacher-view",
                              help="what the rvo teacher reads: mht (the learner's tracks) | "
-                                  "ground-truth (the true pedestrians)")
+                                  "ground-truth (the true pedestrians) | tracked-truth (the "
+                                  "learner's tracks with their pedestrians' true states)")
 
 
 def _imitation(workers: int, **overrides: Any) -> Any:

@@ -12,11 +12,16 @@ the learner.
 The teacher (``rvo``, :mod:`navkit.planners.rvo`) is a strong classical planner under the
 protocol (0.83 success with MHT at lobby 35, docs/evaluation.md); it decides in ~0.2 ms and is
 a deterministic function of the Observation, so a regression can fit it without averaging
-modes. It reads either the learner's Observation (``teacher_view="mht"``) or the same
-Observation with the true pedestrians as its tracks (``"ground-truth"``, privileged
-pedestrians as in Chen, Zhou, Koltun & Kraehenbuehl, "Learning by Cheating", CoRL 2019): the
-learner, which reads MHT tracks and the lidar, is then taught what a planner that knew where
-the pedestrians are would do.
+modes. What it reads (``teacher_view``, :data:`TEACHER_VIEWS`):
+
+- ``mht``: the learner's own Observation;
+- ``ground-truth``: the same Observation with every true pedestrian as a track (privileged
+  pedestrians as in Chen, Zhou, Koltun & Kraehenbuehl, "Learning by Cheating", CoRL 2019);
+- ``tracked-truth``: the learner's MHT tracks, each one paired with a true pedestrian
+  (:func:`~navkit.tracking.metrics.gated_assignment` within :data:`TRACK_GATE_M`) carrying
+  that pedestrian's true position and velocity; tracks without a pedestrian are dropped and
+  pedestrians the tracker missed are not added, so the teacher knows exactly the pedestrians
+  the learner knows of, without the tracker's errors.
 
 - demonstrations: the teacher drives every leg (the supervised CNN's data);
 - DAgger (Ross, Gordon & Bagnell, "A Reduction of Imitation Learning and Structured
@@ -33,6 +38,7 @@ freiburg, square) are never used.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -43,14 +49,19 @@ from typing import Any
 
 import numpy as np
 
+from navkit.contract import Tracks
 from navkit.learning.demos import DemoBuffer, DemoSet
 from navkit.learning.env import command_to_action
 from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.planners.base import Command, Planner
+from navkit.tracking.metrics import gated_assignment
 
 TEACHER = "rvo"
-#: what the teacher reads: the learner's Observation (``mht``) or the true pedestrians
-TEACHER_VIEWS = ("mht", "ground-truth")
+#: what the teacher reads (see the module's docstring)
+TEACHER_VIEWS = ("mht", "ground-truth", "tracked-truth")
+#: the largest distance at which a track and a true pedestrian are the same person [m] (the
+#: protocol's CLEAR MOT match threshold)
+TRACK_GATE_M = 1.0
 #: Training worlds and their crowd-size ranges; ``office`` is the family of generated office
 #: floors (``office-<k>`` for trial k, :mod:`navkit.world.offices`). The unseen test worlds
 #: are never used.
@@ -167,12 +178,13 @@ def trial_task(spec: TrialSpec, planner: str = TEACHER, params: dict[str, Any] |
 
 
 class TeacherLabels:
-    """The teacher's command at each decision, on the learner's Observation or, with
-    ``privileged``, on the ground-truth Observation that :meth:`see_truth` received for the
-    same decision (``run_trial(..., truth_to=labels.see_truth)``)."""
+    """The teacher's command at each decision, on what ``view`` (:data:`TEACHER_VIEWS`)
+    shows it; the privileged views read the ground-truth Observation that :meth:`see_truth`
+    received for the same decision (``run_trial(..., truth_to=labels.truth_to)``)."""
 
-    def __init__(self, teacher: Planner, privileged: bool = False):
-        self.teacher, self.privileged = teacher, privileged
+    def __init__(self, teacher: Planner, view: str = "mht"):
+        self.teacher, self.view = teacher, view
+        self.privileged = check_teacher_view(view)
         self.truth_obs_: Any = None
 
     def see_truth(self, obs: Any) -> None:
@@ -187,25 +199,37 @@ class TeacherLabels:
     def label(self, obs: Any) -> Command:
         if not self.privileged:
             return self.teacher.act(obs)
-        if self.truth_obs_ is None or self.truth_obs_.step != obs.step:
+        truth = self.truth_obs_
+        if truth is None or truth.step != obs.step:
             raise RuntimeError("privileged teacher without the decision's ground truth: run "
                                "the trial with truth_to=see_truth")
-        return self.teacher.act(self.truth_obs_)
+        if self.view == "tracked-truth":
+            truth = dataclasses.replace(obs, tracks=tracked_truth(obs.tracks, truth.tracks))
+        return self.teacher.act(truth)
+
+
+def tracked_truth(tracks: Tracks, truth: Tracks, gate: float = TRACK_GATE_M) -> Tracks:
+    """The ``tracks`` that have a true pedestrian within ``gate`` [m] (one-to-one), each with
+    that pedestrian's true position and velocity and its own id, covariance and age; both in
+    the same frame."""
+    rows, cols = gated_assignment(tracks.positions, truth.positions, gate)
+    return Tracks(tracks.ids[rows], truth.positions[cols], truth.velocities[cols],
+                  tracks.covariances[rows], tracks.ages[rows])
 
 
 class LabellingPlanner(Planner):
     """Drives a leg with the teacher or the learner and records, at every decision, the
     learner's features of the Observation and the teacher's command on it (normalised as the
-    policy's action, :func:`~navkit.learning.env.command_to_action`). With ``privileged`` the
-    teacher decides on the true pedestrians (:class:`TeacherLabels`; run the trial with
+    policy's action, :func:`~navkit.learning.env.command_to_action`). The teacher reads
+    ``teacher_view`` (:class:`TeacherLabels`; a privileged view needs the trial run with
     ``truth_to=rec.labels.truth_to``). Not registered."""
 
     def __init__(self, teacher: Planner, learner: Planner | None, beta: float, seed: int,
                  features: FeatureConfig | None = None, v_scale: float = 0.5,
-                 w_scale: float = 2.0, student: Any = None, privileged: bool = False):
+                 w_scale: float = 2.0, student: Any = None, teacher_view: str = "mht"):
         super().__init__()
         self.teacher, self.learner, self.beta = teacher, learner, float(beta)
-        self.labels = TeacherLabels(teacher, privileged)
+        self.labels = TeacherLabels(teacher, teacher_view)
         #: a learned planner configured as it will be deployed (e.g. ``barn=True``): when
         #: given, its ``features_of`` and ``action_of`` record the sample instead of
         #: ``features``, ``v_scale`` and ``w_scale``
@@ -259,21 +283,19 @@ def labelled_trial(job: tuple[TrialSpec, str | None, float, str],
     from navkit.eval.protocol import resolve_planner, run_trial
 
     spec, learner_weights, beta, out = job
-    teacher = resolve_planner(TEACHER)()
-    privileged = check_teacher_view(teacher_view)
-    rec = LabellingPlanner(teacher, _learner(learner_weights), beta, seed=spec.seed,
-                           privileged=privileged)
+    rec = LabellingPlanner(resolve_planner(TEACHER)(), _learner(learner_weights), beta,
+                           seed=spec.seed, teacher_view=teacher_view)
     result = run_trial(trial_task(spec), planner=rec, truth_to=rec.labels.truth_to)
     return write_shard(rec, result, spec, out)
 
 
 def check_teacher_view(view: str) -> bool:
-    """Whether ``view`` (one of :data:`TEACHER_VIEWS`) gives the teacher the true
-    pedestrians; an unknown view is a ValueError naming the choices."""
+    """Whether ``view`` (one of :data:`TEACHER_VIEWS`) needs the true pedestrians; an unknown
+    view is a ValueError naming the choices."""
     if view not in TEACHER_VIEWS:
         raise ValueError(f"unknown teacher view {view!r}: choose one of "
                          f"{', '.join(TEACHER_VIEWS)}")
-    return view == "ground-truth"
+    return view != "mht"
 
 
 def write_shard(rec: LabellingPlanner, result: Any, spec: TrialSpec, out: str
@@ -536,7 +558,8 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
 
 
 __all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "STOP_LABEL", "TEACHER",
-           "TRAIN_SEED", "TRAIN_WORLDS", "TrialSpec", "append_log", "better", "collect",
-           "fit_policy", "label_weights", "load_state", "no_progress", "pool_map", "protocol_score",
-           "random_goal_sequence", "shard_files", "training_trials", "trial_task",
-           "weighted_mse", "write_shard"]
+           "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_SEED", "TRAIN_WORLDS", "TeacherLabels",
+           "TrialSpec", "append_log", "better", "check_teacher_view", "collect", "fit_policy",
+           "label_weights", "labelled_trial", "load_state", "no_progress", "pool_map",
+           "protocol_score", "random_goal_sequence", "shard_files", "tracked_truth",
+           "training_trials", "trial_task", "weighted_mse", "write_shard"]

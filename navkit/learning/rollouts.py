@@ -34,7 +34,7 @@ from navkit.learning.a1_env import at_decision_rate
 from navkit.learning.demos import DemoBuffer, DemoSet
 from navkit.learning.env import action_to_command, command_to_action
 from navkit.learning.features import FeatureConfig, drlvo_features
-from navkit.learning.imitation import TEACHER, TeacherLabels, check_teacher_view, trial_task
+from navkit.learning.imitation import TEACHER, TeacherLabels, trial_task
 from navkit.learning.rewards import (
     RewardConfig,
     leg_end_reward,
@@ -212,7 +212,7 @@ def run_rollout_trial(job: tuple[str, Any, str, str, float, str]) -> dict[str, A
     from navkit.learning.weight_files import load_policy
 
     weights, spec, kind, out, noise_tau_s, teacher_view = job
-    teacher = TeacherLabels(resolve_planner(TEACHER)(), check_teacher_view(teacher_view))
+    teacher = TeacherLabels(resolve_planner(TEACHER)(), teacher_view)
     torch.set_num_threads(1)
     model, _, _ = load_policy(weights, check_manifest=False)
     try:

@@ -34,6 +34,22 @@ def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
 
 
+def gated_assignment(a: np.ndarray, b: np.ndarray, gate: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The one-to-one pairing of point sets ``a`` (m, 2) and ``b`` (n, 2) [m] with the least
+    total distance (Hungarian method), keeping only pairs closer than ``gate`` [m]: (rows of
+    ``a``, rows of ``b``), in the order of ``a``'s rows."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    if len(a) == 0 or len(b) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    dist = _distances(a, b)
+    r, c = linear_sum_assignment(np.where(dist < gate, dist, 1e6 * max(gate, 1.0)))
+    keep = dist[r, c] < gate
+    return r[keep].astype(np.int64), c[keep].astype(np.int64)
+
+
 def ospa(x: np.ndarray, y: np.ndarray, cutoff: float = 1.0, order: float = 1.0) -> float:
     """OSPA distance [m] between point sets x (m, 2) and y (n, 2) (Schuhmacher et al. 2008)."""
     if cutoff <= 0 or order < 1:

@@ -57,7 +57,8 @@ def test_a_privileged_labeller_gives_the_teacher_the_truth_and_the_learner_mht()
     from navkit.learning.imitation import LabellingPlanner
 
     spy_teacher, spy_learner = _Spy(), _Spy()
-    rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0, privileged=True)
+    rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0,
+                           teacher_view="ground-truth")
     result = run_trial(_task(), planner=rec, truth_to=rec.labels.truth_to, stop_after_leg=0)
     assert result.legs and len(spy_teacher.seen) == len(spy_learner.seen) == len(rec.buffer)
     counts = [(len(t.tracks), len(m.tracks))
@@ -78,7 +79,7 @@ def test_a_privileged_labeller_without_the_truth_is_an_error_not_a_silent_mht_la
     from navkit.learning.imitation import LabellingPlanner
     from navkit.robot import TURTLEBOT2
 
-    rec = LabellingPlanner(_Spy(), None, beta=1.0, seed=0, privileged=True)
+    rec = LabellingPlanner(_Spy(), None, beta=1.0, seed=0, teacher_view="ground-truth")
     rec.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
     with pytest.raises(RuntimeError, match="truth_to"):
         rec.act(observation())
@@ -87,8 +88,9 @@ def test_a_privileged_labeller_without_the_truth_is_an_error_not_a_silent_mht_la
 def test_an_unknown_teacher_view_names_the_choices():
     from navkit.learning.imitation import check_teacher_view
 
-    assert check_teacher_view("ground-truth") and not check_teacher_view("mht")
-    with pytest.raises(ValueError, match="mht, ground-truth"):
+    assert check_teacher_view("ground-truth") and check_teacher_view("tracked-truth")
+    assert not check_teacher_view("mht")
+    with pytest.raises(ValueError, match="mht, ground-truth, tracked-truth"):
         check_teacher_view("gt")
 
 
@@ -99,3 +101,42 @@ def test_dagger_refuses_demonstrations_of_another_teacher_view(tmp_path):
     (tmp_path / "demos" / "summary.json").write_text('{"stage": "demos", "teacher_view": "mht"}')
     with pytest.raises(ValueError, match="--teacher-view mht"):
         stage_dagger(tmp_path, ImitationConfig(teacher_view="ground-truth"))
+
+
+def test_tracked_truth_keeps_the_tracked_pedestrians_with_their_true_states():
+    from navkit.contract import Tracks
+    from navkit.learning.imitation import tracked_truth
+
+    def tracks(ids, pos, vel):
+        n = len(ids)
+        return Tracks(np.array(ids), np.array(pos, float).reshape(n, 2),
+                      np.array(vel, float).reshape(n, 2), np.tile(np.eye(4), (n, 1, 1)),
+                      np.arange(n, dtype=float))
+
+    mht = tracks([7, 8, 9], [(1.0, 0.0), (5.2, 1.0), (9.0, 9.0)],
+                 [(0.5, 0.0), (0.0, 0.0), (1.0, 1.0)])  # 9: a false track
+    truth = tracks([1, 2, 3], [(5.0, 1.1), (1.3, 0.1), (3.0, -2.0)],
+                   [(0.0, -1.0), (0.9, 0.0), (1.0, 0.0)])  # 3: missed by the tracker
+    out = tracked_truth(mht, truth, gate=1.0)
+    assert out.ids.tolist() == [7, 8]  # the track ids, the false track dropped
+    assert np.allclose(out.positions, [(1.3, 0.1), (5.0, 1.1)])
+    assert np.allclose(out.velocities, [(0.9, 0.0), (0.0, -1.0)])
+    assert np.allclose(out.ages, [0.0, 1.0])
+    assert len(tracked_truth(mht, tracks([], [], []), gate=1.0)) == 0
+
+
+def test_a_tracked_truth_teacher_never_sees_more_pedestrians_than_the_learner():
+    from navkit.eval.protocol import run_trial
+    from navkit.learning.imitation import LabellingPlanner
+
+    spy_teacher, spy_learner = _Spy(), _Spy()
+    rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0,
+                           teacher_view="tracked-truth")
+    run_trial(_task(), planner=rec, truth_to=rec.labels.truth_to, stop_after_leg=0)
+    pairs = list(zip(spy_teacher.seen, spy_learner.seen, strict=True))
+    assert pairs and all(len(t.tracks) <= len(m.tracks) for t, m in pairs)
+    assert all(set(t.tracks.ids.tolist()) <= set(m.tracks.ids.tolist()) for t, m in pairs)
+    assert any(len(t.tracks) and not np.allclose(t.tracks.positions,
+                                                 m.tracks.positions[np.isin(m.tracks.ids,
+                                                                            t.tracks.ids)])
+               for t, m in pairs)  # the states are the truth's, not the tracker's
