@@ -64,6 +64,9 @@ class NetworkSpec:
     """``resnet``: :class:`Backbone` on the 3 x 80 x 80 image; ``split``: :class:`SplitEncoder`
     (then ``stem_channels`` and ``widths`` are its pedestrian-grid channels and its
     (lidar conv 1, lidar conv 2, pedestrian conv 2 and 3) channels)"""
+    near_m: float | None = None
+    """``split`` only: also feed the lidar convolution each lidar value's nearness
+    (:class:`Nearness`, zero beyond ``near_m`` [m]); None: the scaled ranges alone"""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -73,6 +76,7 @@ NETWORKS: dict[str, NetworkSpec] = {
     "paper": NetworkSpec("paper", 64, (64, 128, 256), stem_stride=1),
     "compact": NetworkSpec("compact", 8, (8, 16, 32), stem_stride=2, pool_stride=2),
     "cpu": NetworkSpec("cpu", 16, (32, 64, 32), encoder="split"),
+    "cpu-near": NetworkSpec("cpu-near", 16, (32, 64, 32), encoder="split", near_m=3.0),
 }
 
 
@@ -173,6 +177,22 @@ class Backbone(nn.Module):
         return torch.flatten(self.pool(x3), 1)
 
 
+class Nearness(nn.Module):
+    """Lidar rows (B, R, S) scaled ``r / 15 - 1`` -> (B, 2 R, S): the rows, then each value's
+    nearness ``max(0, 1 - r / near_m)``. The scaling squeezes the last metres before an
+    obstacle into a sliver of the input (0.3 m and 0.5 m differ by 0.013); the nearness
+    spreads the first ``near_m`` over [0, 1]. A fixed function of the paper's observation,
+    not an input of its own."""
+
+    def __init__(self, near_m: float, range_scale: float = 30.0):
+        super().__init__()
+        self.near_m, self.half_scale = float(near_m), range_scale / 2.0
+
+    def forward(self, rows: torch.Tensor) -> torch.Tensor:
+        r = (rows + 1.0) * self.half_scale
+        return torch.cat([rows, torch.clamp(1.0 - r / self.near_m, min=0.0)], dim=1)
+
+
 class SplitEncoder(nn.Module):
     """A CPU-shaped encoder of the same DRL-VO image (the ``cpu`` network).
 
@@ -183,7 +203,8 @@ class SplitEncoder(nn.Module):
     (80 x 80 at 0.25 m, mostly zero) go through a 4 x 4 stride-4 convolution (1 m cells,
     20 x 20), then two 3 x 3 stride-2 convolutions (10 x 10, 5 x 5). Both are flattened, so
     the FC layer keeps where a return or a pedestrian is (no global pooling). No batch
-    normalisation: PPO's update sees the same function as its rollout.
+    normalisation: PPO's update sees the same function as its rollout. With
+    ``spec.near_m`` the lidar convolution also reads the rows' :class:`Nearness`.
     """
 
     def __init__(self, spec: NetworkSpec, lidar_rows: int = 20):
@@ -191,7 +212,10 @@ class SplitEncoder(nn.Module):
         l1, l2, p2 = spec.widths
         p1 = spec.stem_channels
         self.lidar_rows = lidar_rows
-        self.lidar = nn.Sequential(nn.Conv1d(lidar_rows, l1, 5, stride=2, padding=2),
+        near = [] if spec.near_m is None else [Nearness(spec.near_m)]
+        self.lidar = nn.Sequential(*near,
+                                   nn.Conv1d(lidar_rows * (1 + len(near)), l1, 5, stride=2,
+                                             padding=2),
                                    nn.ReLU(inplace=True),
                                    nn.Conv1d(l1, l2, 3, stride=2, padding=1),
                                    nn.ReLU(inplace=True), nn.Flatten())
@@ -398,6 +422,6 @@ def count_parameters(module: nn.Module) -> int:
 
 
 __all__ = ["ActorCritic", "Backbone", "Bottleneck", "ExtraBottleneck", "FeatureNet",
-           "LinearHeadCNN", "MaxPool3", "NETWORKS", "NetworkSpec", "SplitEncoder",
+           "LinearHeadCNN", "MaxPool3", "NETWORKS", "NetworkSpec", "Nearness", "SplitEncoder",
            "count_parameters", "cpu_capability", "cpu_runs_bfloat16", "for_inference",
            "fuse_batchnorm", "network_spec", "split_flat"]
