@@ -117,3 +117,17 @@ def test_for_inference_in_bfloat16_is_close_to_float32():
         for_inference(model, "float16")
     with pytest.raises(ValueError, match="eval mode"):
         for_inference(ActorCritic("compact").train(), "bfloat16")
+
+
+def test_nearness_spreads_the_last_metres_and_is_zero_beyond():
+    from navkit.learning.networks import Nearness
+
+    ranges = torch.tensor([0.3, 0.5, 1.5, 3.0, 10.0, 30.0])
+    rows = (ranges / 15.0 - 1.0).reshape(1, 1, -1)  # the features' scaling
+    out = Nearness(3.0)(rows)
+    assert out.shape == (1, 2, 6) and torch.equal(out[:, :1], rows)
+    assert torch.allclose(out[0, 1], torch.tensor([0.9, 5 / 6, 0.5, 0.0, 0.0, 0.0]), atol=1e-5)
+    # 0.3 m and 0.5 m differ (about) 5x more in nearness than in the scaled range
+    assert float(out[0, 1, 0] - out[0, 1, 1]) > 4.9 * float(rows[0, 0, 1] - rows[0, 0, 0])
+    net = ActorCritic("cpu-near")
+    assert net.features.backbone.lidar[1].in_channels == 40  # 20 rows and their nearness
