@@ -522,7 +522,8 @@ def _scored_trial(job: tuple[str, dict[str, Any], int, int, int]) -> list[dict[s
     spec = TrialSpec("lobby", peds, goals, SELECT_SEED + trial)
     res = run_trial(trial_task(spec, planner=kind, params=params, random_goals=False))
     return [{"outcome": leg.outcome, "kind": leg.metrics.get("collision_kind"),
-             "speed": leg.metrics.get("avg_speed_mps")} for leg in res.legs]
+             "speed": leg.metrics.get("avg_speed_mps"), "error": leg.metrics.get("error")}
+            for leg in res.legs]
 
 
 def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
@@ -538,6 +539,10 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
     legs: list[dict[str, Any]] = []
     pool_map(_scored_trial, [(kind, params, peds, goals, t) for t in range(trials)], workers,
              legs.extend)
+    errors = [leg["error"] for leg in legs if leg["outcome"] == "error"]
+    if legs and len(errors) == len(legs):  # a file the planner cannot drive: no score at all
+        raise ValueError(f"{weights}: every selection leg of {kind} ended in an error, "
+                         f"e.g. {errors[0]}")
     n = max(1, len(legs))
     speeds = [leg["speed"] for leg in legs if leg["speed"] is not None]
     return {"legs": len(legs),
@@ -545,7 +550,7 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
             "collision_pedestrian": sum(leg["kind"] == "pedestrian" for leg in legs) / n,
             "collision_static": sum(leg["kind"] == "static" for leg in legs) / n,
             "timeout": sum(leg["outcome"] == "timeout" for leg in legs) / n,
-            "speed_mps": float(np.mean(speeds)) if speeds else None}
+            "errors": len(errors), "speed_mps": float(np.mean(speeds)) if speeds else None}
 
 
 def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:

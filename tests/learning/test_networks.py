@@ -131,3 +131,12 @@ def test_nearness_spreads_the_last_metres_and_is_zero_beyond():
     assert float(out[0, 1, 0] - out[0, 1, 1]) > 4.9 * float(rows[0, 0, 1] - rows[0, 0, 0])
     net = ActorCritic("cpu-near")
     assert net.features.backbone.lidar[1].in_channels == 40  # 20 rows and their nearness
+
+
+def test_the_planners_accept_every_network_variant():
+    from typing import get_args
+
+    from navkit.learning.policies import LearnedParams
+
+    allowed = get_args(get_args(LearnedParams.model_fields["network"].annotation)[0])
+    assert set(allowed) == set(NETWORKS)

@@ -167,3 +167,21 @@ def test_ppo_resume_refuses_a_planted_checkpoint(tmp_path, weights_file):
         pickle.dump(Exploit(), f)
     with pytest.raises(WeightsError, match="actor.pt is not a weights-only"):
         train_ppo(tmp_path, "drlvo", init, PPOConfig(total_steps=20, workers=1))
+
+
+def test_a_selection_whose_every_leg_errs_is_an_error_not_a_zero_score(monkeypatch,
+                                                                        weights_file):
+    from navkit.learning import imitation
+
+    failed = {"outcome": "error", "kind": None, "speed": None,
+              "error": "planner could not be constructed: network='x'"}
+    monkeypatch.setattr(imitation, "_scored_trial", lambda job: [failed, failed])
+    with pytest.raises(ValueError, match="every selection leg of drlvo ended in an error, "
+                                         "e.g. planner could not be constructed"):
+        imitation.protocol_score(weights_file("drlvo", "cpu"), "drlvo", trials=1, workers=1)
+    monkeypatch.setattr(imitation, "_scored_trial",
+                        lambda job: [failed, {"outcome": "success", "kind": None, "speed": 0.4,
+                                              "error": None}])
+    score = imitation.protocol_score(weights_file("drlvo", "cpu"), "drlvo", trials=1,
+                                     workers=1)
+    assert score["errors"] == 1 and score["success"] == 0.5
