@@ -85,7 +85,8 @@ class _Progress:
 
 _OUT = typer.Option(DEFAULT_OUT, "--out", help="working folder for data, checkpoints, logs")
 _WORKERS = typer.Option(2, "--workers", min=1, help="processes for the trials")
-_NETWORK = typer.Option("cpu", "--network", help="cpu | cpu-near | compact | paper (paper: a GPU network)")
+_NETWORK = typer.Option("cpu", "--network",
+                        help="cpu | cpu-near | compact | paper (paper: a GPU network)")
 
 
 _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
@@ -96,7 +97,9 @@ _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
 _TEACHER_VIEW = typer.Option("mht", "--teacher-view",
                              help="what the rvo teacher reads: mht (the learner's tracks) | "
                                   "ground-truth (the true pedestrians) | tracked-truth (the "
-                                  "learner's tracks with their pedestrians' true states)")
+                                  "learner's tracks with their pedestrians' true states) | "
+                                  "sensed-truth (the true pedestrians its tracks or its "
+                                  "newest scan show)")
 
 
 def _imitation(workers: int, **overrides: Any) -> Any:

@@ -21,7 +21,13 @@ modes. What it reads (``teacher_view``, :data:`TEACHER_VIEWS`):
   (:func:`~navkit.tracking.metrics.gated_assignment` within :data:`TRACK_GATE_M`) carrying
   that pedestrian's true position and velocity; tracks without a pedestrian are dropped and
   pedestrians the tracker missed are not added, so the teacher knows exactly the pedestrians
-  the learner knows of, without the tracker's errors.
+  the learner knows of, without the tracker's errors;
+- ``sensed-truth``: the true pedestrians the learner's sensors show at this decision, with
+  their true states: those of ``tracked-truth``, and every pedestrian that a return of the
+  newest scan lies on (within :data:`SCAN_HIT_M` of its centre), tracked or not. The camera
+  sees 90 deg ahead, the lidar much more; a pedestrian that walks at the robot from the side
+  is in the learner's lidar history but often not in its tracks, and this view lets the
+  teacher avoid exactly those.
 
 - demonstrations: the teacher drives every leg (the supervised CNN's data);
 - DAgger (Ross, Gordon & Bagnell, "A Reduction of Imitation Learning and Structured
@@ -58,10 +64,13 @@ from navkit.tracking.metrics import gated_assignment
 
 TEACHER = "rvo"
 #: what the teacher reads (see the module's docstring)
-TEACHER_VIEWS = ("mht", "ground-truth", "tracked-truth")
+TEACHER_VIEWS = ("mht", "ground-truth", "tracked-truth", "sensed-truth")
 #: the largest distance at which a track and a true pedestrian are the same person [m] (the
 #: protocol's CLEAR MOT match threshold)
 TRACK_GATE_M = 1.0
+#: a scan return this close to a true pedestrian's centre [m] shows that pedestrian (its
+#: 0.35 m radius, plus range noise and odometry drift)
+SCAN_HIT_M = 0.45
 #: Training worlds and their crowd-size ranges; ``office`` is the family of generated office
 #: floors (``office-<k>`` for trial k, :mod:`navkit.world.offices`). The unseen test worlds
 #: are never used.
@@ -205,6 +214,8 @@ class TeacherLabels:
                                "the trial with truth_to=see_truth")
         if self.view == "tracked-truth":
             truth = dataclasses.replace(obs, tracks=tracked_truth(obs.tracks, truth.tracks))
+        elif self.view == "sensed-truth":
+            truth = dataclasses.replace(obs, tracks=sensed_truth(obs, truth.tracks))
         return self.teacher.act(truth)
 
 
@@ -215,6 +226,21 @@ def tracked_truth(tracks: Tracks, truth: Tracks, gate: float = TRACK_GATE_M) -> 
     rows, cols = gated_assignment(tracks.positions, truth.positions, gate)
     return Tracks(tracks.ids[rows], truth.positions[cols], truth.velocities[cols],
                   tracks.covariances[rows], tracks.ages[rows])
+
+
+def sensed_truth(obs: Any, truth: Tracks, gate: float = TRACK_GATE_M,
+                 hit: float = SCAN_HIT_M) -> Tracks:
+    """The true pedestrians ``truth`` (robot frame) that ``obs`` shows: paired with one of its
+    tracks within ``gate`` [m], or with a return of its newest scan within ``hit`` [m] of
+    their centre; their own ids and true states, in ``truth``'s order."""
+    shown = np.zeros(len(truth), dtype=bool)
+    shown[gated_assignment(obs.tracks.positions, truth.positions, gate)[1]] = True
+    points = obs.scan.points()
+    if len(points) and len(truth):
+        d2 = ((truth.positions[:, None, :] - points[None, :, :]) ** 2).sum(-1)
+        shown |= d2.min(axis=1) < hit * hit
+    return Tracks(truth.ids[shown], truth.positions[shown], truth.velocities[shown],
+                  truth.covariances[shown], truth.ages[shown])
 
 
 class LabellingPlanner(Planner):
@@ -562,9 +588,10 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
     return (a["success"], -a["collision_static"]) > (b["success"], -b["collision_static"])
 
 
-__all__ = ["FitConfig", "LabellingPlanner", "SELECT_SEED", "STOP_LABEL", "TEACHER",
-           "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_SEED", "TRAIN_WORLDS", "TeacherLabels",
-           "TrialSpec", "append_log", "better", "check_teacher_view", "collect", "fit_policy",
-           "label_weights", "labelled_trial", "load_state", "no_progress", "pool_map",
-           "protocol_score", "random_goal_sequence", "shard_files", "tracked_truth",
-           "training_trials", "trial_task", "weighted_mse", "write_shard"]
+__all__ = ["FitConfig", "LabellingPlanner", "SCAN_HIT_M", "SELECT_SEED", "STOP_LABEL",
+           "TEACHER", "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_SEED", "TRAIN_WORLDS",
+           "TeacherLabels", "TrialSpec", "append_log", "better", "check_teacher_view",
+           "collect", "fit_policy", "label_weights", "labelled_trial", "load_state",
+           "no_progress", "pool_map", "protocol_score", "random_goal_sequence",
+           "sensed_truth", "shard_files", "tracked_truth", "training_trials", "trial_task",
+           "weighted_mse", "write_shard"]

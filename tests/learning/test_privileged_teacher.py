@@ -89,8 +89,9 @@ def test_an_unknown_teacher_view_names_the_choices():
     from navkit.learning.imitation import check_teacher_view
 
     assert check_teacher_view("ground-truth") and check_teacher_view("tracked-truth")
+    assert check_teacher_view("sensed-truth")
     assert not check_teacher_view("mht")
-    with pytest.raises(ValueError, match="mht, ground-truth, tracked-truth"):
+    with pytest.raises(ValueError, match="mht, ground-truth, tracked-truth, sensed-truth"):
         check_teacher_view("gt")
 
 
@@ -140,3 +141,42 @@ def test_a_tracked_truth_teacher_never_sees_more_pedestrians_than_the_learner():
                                                  m.tracks.positions[np.isin(m.tracks.ids,
                                                                             t.tracks.ids)])
                for t, m in pairs)  # the states are the truth's, not the tracker's
+
+
+def test_sensed_truth_adds_the_untracked_pedestrians_the_scan_shows(observation):
+    import dataclasses
+
+    from navkit.contract import LaserScan, Tracks
+    from navkit.learning.imitation import sensed_truth
+
+    def tracks(ids, pos):
+        n = len(ids)
+        return Tracks(np.array(ids), np.array(pos, float).reshape(n, 2),
+                      np.full((n, 2), 0.5), np.tile(np.eye(4), (n, 1, 1)), np.zeros(n))
+
+    # the scan: beams over the full circle, one return 0.3 m from pedestrian 2 (at 90 deg,
+    # 2 m away), nothing else
+    ranges = np.full(360, np.inf)
+    ranges[270] = 1.7  # angle_min -pi + 270 deg = +90 deg
+    scan = LaserScan(ranges, -np.pi, np.deg2rad(1.0), 0.1, 20.0)
+    truth = tracks([1, 2, 3], [(3.0, 0.0), (0.0, 2.0), (-3.0, 0.0)])
+    obs = dataclasses.replace(observation(), scan=scan, tracks=tracks([9], [(3.2, 0.1)]))
+    out = sensed_truth(obs, truth)
+    assert out.ids.tolist() == [1, 2]  # 1 tracked, 2 on the scan, 3 neither
+    assert np.allclose(out.positions, [(3.0, 0.0), (0.0, 2.0)])
+    far = dataclasses.replace(obs, scan=dataclasses.replace(scan, ranges=np.where(
+        np.isfinite(ranges), 1.2, np.inf)))  # the return 0.8 m from pedestrian 2
+    assert sensed_truth(far, truth).ids.tolist() == [1]
+
+
+def test_a_sensed_truth_teacher_sees_the_tracked_pedestrians_and_some_the_camera_misses():
+    from navkit.eval.protocol import run_trial
+    from navkit.learning.imitation import LabellingPlanner
+
+    spy_teacher, spy_learner = _Spy(), _Spy()
+    rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0,
+                           teacher_view="sensed-truth")
+    run_trial(_task(), planner=rec, truth_to=rec.labels.truth_to, stop_after_leg=0)
+    pairs = list(zip(spy_teacher.seen, spy_learner.seen, strict=True))
+    assert pairs
+    assert any(len(t.tracks) > len(m.tracks) for t, m in pairs)  # the scan adds pedestrians
