@@ -89,6 +89,8 @@ def _table_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         "planner": r.get("label") or r["planner"], "world": r["world"], "peds": r["peds"],
         "perception": r["perception"], "trials": r["trials"], "legs": r["legs"],
         "success": _fmt_rate(r, "success"), "collision": _fmt(r.get("collision_rate")),
+        "static": _fmt(r.get("collision_static_rate")),
+        "struck": _fmt(r.get("collision_struck_rate")),
         "timeout": _fmt(r.get("timeout_rate")), "errors": r.get("errors", 0),
         "time_s": _fmt(r.get("avg_time_s")),
         "length_m": _fmt(r.get("avg_length_m")), "speed_mps": _fmt(r.get("avg_speed_mps")),

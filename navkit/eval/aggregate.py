@@ -4,7 +4,10 @@ Which legs enter which metric (``n`` legs counted; ``aborted`` legs never count)
 
 - rates over all counted legs, Wilson intervals: ``success_rate`` (the paper's success rate:
   goals reached without collision), ``collision_rate`` (split ``collision_ped_rate`` /
-  ``collision_static_rate`` by the first contact's kind), ``timeout_rate``, ``error_rate``
+  ``collision_static_rate`` by the first contact's kind; ``collision_struck_rate``: the
+  pedestrian contacts in which the pedestrian closed the gap faster than the robot, i.e.
+  walked into it, :func:`~navkit.eval.outcomes.contact_geometry`), ``timeout_rate``,
+  ``error_rate``
   and ``errors`` (the number of legs that ended in error: a planner that raised, returned no
   command, ran past its wall-clock limit or could not load its data);
 - the paper's averages over the *successful* legs, bootstrap intervals: ``avg_time_s``,
@@ -71,6 +74,9 @@ def aggregate(legs: Sequence[Mapping[str, Any]], decision_ms: np.ndarray | None 
     kinds = [leg.get("collision_kind") for leg in counted if leg["outcome"] == "collision"]
     out["collision_ped_rate"] = _r(kinds.count("pedestrian") / n) if n else None
     out["collision_static_rate"] = _r(kinds.count("static") / n) if n else None
+    struck = sum(1 for leg in counted if leg["outcome"] == "collision"
+                 and leg.get("collision_kind") == "pedestrian" and leg.get("collision_struck"))
+    out["collision_struck_rate"] = _r(struck / n) if n else None
     rate("timeout", outcomes.count("timeout"))
     out["error_rate"] = _r(outcomes.count("error") / n) if n else None
     out["errors"] = outcomes.count("error")

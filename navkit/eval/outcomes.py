@@ -66,6 +66,28 @@ def leg_outcome(proto: ProtocolConfig, collided: bool, goal_distance_m: float,
     return None
 
 
+def contact_geometry(robot_pose: np.ndarray, robot_v: float, ped_position: np.ndarray,
+                     ped_velocity: np.ndarray) -> dict[str, float]:
+    """Who closed the gap at a pedestrian contact. ``robot_pose`` (x, y, theta) [m, rad],
+    ``robot_v`` the robot's forward speed [m/s], the pedestrian's position [m] and velocity
+    [m/s], all in the world frame. Returns ``collision_bearing_deg`` (the pedestrian's
+    bearing in the robot frame, 0 ahead, +-180 behind), ``collision_robot_closing_mps`` (the
+    robot's velocity along the line towards the pedestrian) and
+    ``collision_ped_closing_mps`` (the pedestrian's velocity along the line towards the
+    robot). A pedestrian that closes faster than the robot walked into it
+    (``collision_struck``)."""
+    x, y, th = (float(v) for v in robot_pose[:3])
+    dx, dy = float(ped_position[0]) - x, float(ped_position[1]) - y
+    dist = math.hypot(dx, dy)
+    ux, uy = (dx / dist, dy / dist) if dist > 1e-9 else (math.cos(th), math.sin(th))
+    robot = robot_v * (math.cos(th) * ux + math.sin(th) * uy)
+    ped = -(float(ped_velocity[0]) * ux + float(ped_velocity[1]) * uy)
+    bearing = math.degrees(math.atan2(dy, dx) - th)
+    bearing = (bearing + 180.0) % 360.0 - 180.0
+    return {"collision_bearing_deg": bearing, "collision_robot_closing_mps": robot,
+            "collision_ped_closing_mps": ped, "collision_struck": ped > robot}
+
+
 def json_number(x: Any) -> Any:
     """``x`` as a plain JSON value: numpy numbers as Python ones, non-finite floats as None."""
     if isinstance(x, (float, np.floating)):
@@ -91,5 +113,5 @@ def aborted_legs(task: TrialTask, done: set[int], error: str) -> list[LegResult]
             if k not in done]
 
 
-__all__ = ["OUTCOMES", "LegResult", "TrialResult", "aborted_leg", "aborted_legs", "json_number",
-           "leg_outcome"]
+__all__ = ["OUTCOMES", "LegResult", "TrialResult", "aborted_leg", "aborted_legs",
+           "contact_geometry", "json_number", "leg_outcome"]

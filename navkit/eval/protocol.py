@@ -56,6 +56,7 @@ from navkit.eval.outcomes import (
     TrialResult,
     aborted_leg,
     aborted_legs,
+    contact_geometry,
     json_number,
     leg_outcome,
 )
@@ -93,6 +94,17 @@ def _every(rate_hz: float | None, dt: float) -> int:
     if rate_hz is None:
         return 1
     return max(1, int(round(1.0 / (rate_hz * dt))))
+
+
+def pedestrian_contact(snap: Any, ped_id: int) -> dict[str, Any]:
+    """:func:`~navkit.eval.outcomes.contact_geometry` of the contact with pedestrian
+    ``ped_id`` in snapshot ``snap`` (empty if that pedestrian has left the snapshot)."""
+    rows = np.nonzero(snap.ped_ids == ped_id)[0]
+    if len(rows) == 0:
+        return {}
+    i = int(rows[0])
+    return contact_geometry(snap.robot_pose, float(snap.robot_twist[0]), snap.ped_positions[i],
+                            snap.ped_velocities[i])
 
 
 def _error_text(exc: BaseException) -> str:
@@ -333,6 +345,7 @@ class Trial:
         n_ped = n_static = 0
         first_kind: str | None = None
         collision_time: float | None = None
+        geometry: dict[str, Any] = {}
         replans = 0
         fallbacks = 0
         v_apply, w_apply = 0.0, 0.0
@@ -417,6 +430,8 @@ class Trial:
                         collided = True
                         first_kind = ev.kind
                         collision_time = snap.time - t0
+                        if ev.kind == "pedestrian":
+                            geometry = pedestrian_contact(snap, ev.other)
             outcome = leg_outcome(proto, collided, math.hypot(snap.robot_pose[0] - goal[0],
                                                               snap.robot_pose[1] - goal[1]),
                                   self.tolerance, snap.time - t0, timeout_s)
@@ -436,6 +451,7 @@ class Trial:
             "steps": k, "end_x": float(self.snap.robot_pose[0]),
             "end_y": float(self.snap.robot_pose[1]),
         })
+        metrics.update(geometry)
         if tracking is not None:
             s = tracking.summary()
             metrics.update({
