@@ -5,8 +5,8 @@ Which legs enter which metric (``n`` legs counted; ``aborted`` legs never count)
 - rates over all counted legs, Wilson intervals: ``success_rate`` (the paper's success rate:
   goals reached without collision), ``collision_rate`` (split ``collision_ped_rate`` /
   ``collision_static_rate`` by the first contact's kind; ``collision_struck_rate``: the
-  pedestrian contacts in which the pedestrian closed the gap faster than the robot, i.e.
-  walked into it, :func:`~navkit.eval.outcomes.contact_geometry`), ``timeout_rate``,
+  pedestrian contacts in which the pedestrian walked into a robot that was not closing on
+  it, :func:`~navkit.eval.outcomes.contact_geometry`), ``timeout_rate``,
   ``error_rate``
   and ``errors`` (the number of legs that ended in error: a planner that raised, returned no
   command, ran past its wall-clock limit or could not load its data);

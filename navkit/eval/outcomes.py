@@ -19,6 +19,9 @@ from navkit.eval.task import TrialTask
 from navkit.scenario import Scenario
 
 OUTCOMES = ("success", "collision", "timeout", "error", "aborted")
+#: a robot closing on a pedestrian at most this fast at contact was struck by it [m/s] (5 mm
+#: in the last 0.1 s)
+STRUCK_CLOSING_MPS = 0.05
 
 
 @dataclass
@@ -74,8 +77,10 @@ def contact_geometry(robot_pose: np.ndarray, robot_v: float, ped_position: np.nd
     bearing in the robot frame, 0 ahead, +-180 behind), ``collision_robot_closing_mps`` (the
     robot's velocity along the line towards the pedestrian) and
     ``collision_ped_closing_mps`` (the pedestrian's velocity along the line towards the
-    robot). A pedestrian that closes faster than the robot walked into it
-    (``collision_struck``)."""
+    robot), and ``collision_struck``: the robot closed at most :data:`STRUCK_CLOSING_MPS`,
+    so the pedestrian walked into a robot that stood, turned or drove away. (Comparing the
+    two closing speeds would not do: a pedestrian at 1.3 m/s out-closes a robot at 0.5 m/s
+    that drives at it head-on.)"""
     x, y, th = (float(v) for v in robot_pose[:3])
     dx, dy = float(ped_position[0]) - x, float(ped_position[1]) - y
     dist = math.hypot(dx, dy)
@@ -85,7 +90,7 @@ def contact_geometry(robot_pose: np.ndarray, robot_v: float, ped_position: np.nd
     bearing = math.degrees(math.atan2(dy, dx) - th)
     bearing = (bearing + 180.0) % 360.0 - 180.0
     return {"collision_bearing_deg": bearing, "collision_robot_closing_mps": robot,
-            "collision_ped_closing_mps": ped, "collision_struck": ped > robot}
+            "collision_ped_closing_mps": ped, "collision_struck": robot <= STRUCK_CLOSING_MPS}
 
 
 def json_number(x: Any) -> Any:
@@ -113,5 +118,5 @@ def aborted_legs(task: TrialTask, done: set[int], error: str) -> list[LegResult]
             if k not in done]
 
 
-__all__ = ["OUTCOMES", "LegResult", "TrialResult", "aborted_leg", "aborted_legs",
-           "contact_geometry", "json_number", "leg_outcome"]
+__all__ = ["OUTCOMES", "STRUCK_CLOSING_MPS", "LegResult", "TrialResult", "aborted_leg",
+           "aborted_legs", "contact_geometry", "json_number", "leg_outcome"]

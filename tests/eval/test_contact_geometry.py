@@ -54,7 +54,13 @@ def test_a_real_leg_ended_by_a_pedestrian_records_who_closed_the_gap():
     assert ped, "no leg of this trial ended on a pedestrian: choose another seed"
     for m in ped:
         assert -180.0 <= m["collision_bearing_deg"] <= 180.0
-        assert m["collision_struck"] == (m["collision_ped_closing_mps"]
-                                         > m["collision_robot_closing_mps"])
+        assert m["collision_struck"] == (m["collision_robot_closing_mps"] <= 0.05)
     others = [leg.metrics for leg in legs if leg.metrics.get("collision_kind") != "pedestrian"]
     assert all("collision_struck" not in m for m in others)
+
+
+def test_a_head_on_meeting_is_not_a_strike_though_the_pedestrian_closes_faster():
+    g = contact_geometry(np.array([0.0, 0.0, 0.0]), 0.4, np.array([0.65, 0.0]),
+                         np.array([-1.3, 0.0]))
+    assert g["collision_ped_closing_mps"] > g["collision_robot_closing_mps"] > 0.05
+    assert not g["collision_struck"]
