@@ -126,15 +126,20 @@ def test_tracked_truth_keeps_the_tracked_pedestrians_with_their_true_states():
     assert len(tracked_truth(mht, tracks([], [], []), gate=1.0)) == 0
 
 
-def test_a_tracked_truth_teacher_never_sees_more_pedestrians_than_the_learner():
+def _seen_pairs(view: str) -> list:
+    """(teacher's, learner's) Observation of every decision of one leg that the learner
+    drives while a teacher reading ``view`` labels."""
     from navkit.eval.protocol import run_trial
     from navkit.learning.imitation import LabellingPlanner
 
     spy_teacher, spy_learner = _Spy(), _Spy()
-    rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0,
-                           teacher_view="tracked-truth")
+    rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0, teacher_view=view)
     run_trial(_task(), planner=rec, truth_to=rec.labels.truth_to, stop_after_leg=0)
-    pairs = list(zip(spy_teacher.seen, spy_learner.seen, strict=True))
+    return list(zip(spy_teacher.seen, spy_learner.seen, strict=True))
+
+
+def test_a_tracked_truth_teacher_never_sees_more_pedestrians_than_the_learner():
+    pairs = _seen_pairs("tracked-truth")
     assert pairs and all(len(t.tracks) <= len(m.tracks) for t, m in pairs)
     assert all(set(t.tracks.ids.tolist()) <= set(m.tracks.ids.tolist()) for t, m in pairs)
     assert any(len(t.tracks) and not np.allclose(t.tracks.positions,
@@ -169,14 +174,7 @@ def test_sensed_truth_adds_the_untracked_pedestrians_the_scan_shows(observation)
     assert sensed_truth(far, truth).ids.tolist() == [1]
 
 
-def test_a_sensed_truth_teacher_sees_the_tracked_pedestrians_and_some_the_camera_misses():
-    from navkit.eval.protocol import run_trial
-    from navkit.learning.imitation import LabellingPlanner
-
-    spy_teacher, spy_learner = _Spy(), _Spy()
-    rec = LabellingPlanner(spy_teacher, spy_learner, beta=0.0, seed=0,
-                           teacher_view="sensed-truth")
-    run_trial(_task(), planner=rec, truth_to=rec.labels.truth_to, stop_after_leg=0)
-    pairs = list(zip(spy_teacher.seen, spy_learner.seen, strict=True))
+def test_a_sensed_truth_teacher_sees_pedestrians_the_tracker_misses():
+    pairs = _seen_pairs("sensed-truth")
     assert pairs
     assert any(len(t.tracks) > len(m.tracks) for t, m in pairs)  # the scan adds pedestrians
