@@ -3,9 +3,10 @@
 Legs are paired by (trial, leg): with the same world, crowd size, goals and seed, leg k of
 trial i starts the same crowd run for both planners. For each metric the report gives A's and
 B's mean over the pairs, the difference B - A with a paired bootstrap 95% interval, and a
-p-value: McNemar's exact test for the rates (success, collision, timeout), the paired
-bootstrap for the continuous metrics. The paper's averages (time, length, speed) are compared
-on the legs that both runs completed successfully.
+p-value: McNemar's exact test for the rates (success, collision and its pedestrian, static
+and struck parts, timeout), the paired bootstrap for the continuous metrics. The paper's
+averages (time, length, speed) are compared on the legs that both runs completed
+successfully.
 
 ``decision_ms_mean`` is, as in ``navkit eval`` and ``navkit report``, the mean over every
 decision (pooled: each leg weighted by its number of decisions), not the mean of the legs'
@@ -17,7 +18,7 @@ Runs are named by id, label or planner (:func:`select_runs`): ``navkit compare d
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -26,8 +27,21 @@ from navkit.eval.aggregate import COUNTED
 from navkit.eval.stats import mcnemar_exact, paired_bootstrap
 from navkit.eval.store import StoreError
 
-RATE_METRICS = (("success_rate", "success"), ("collision_rate", "collision"),
-                ("timeout_rate", "timeout"))
+
+def _ended_by(kind: str) -> Callable[[dict[str, Any]], bool]:
+    """Whether a leg ended on a contact of ``kind`` ('pedestrian' or 'static')."""
+    return lambda leg: leg["outcome"] == "collision" and leg.get("collision_kind") == kind
+
+
+#: rate metric -> whether a leg counts towards it (the rates of :mod:`navkit.eval.aggregate`)
+RATE_METRICS: tuple[tuple[str, Callable[[dict[str, Any]], bool]], ...] = (
+    ("success_rate", lambda leg: leg["outcome"] == "success"),
+    ("collision_rate", lambda leg: leg["outcome"] == "collision"),
+    ("collision_ped_rate", _ended_by("pedestrian")),
+    ("collision_static_rate", _ended_by("static")),
+    ("collision_struck_rate", lambda leg: _ended_by("pedestrian")(leg)
+     and bool(leg.get("collision_struck"))),
+    ("timeout_rate", lambda leg: leg["outcome"] == "timeout"))
 MEAN_METRICS = (("avg_time_s", "time_s", True), ("avg_length_m", "path_length_m", True),
                 ("avg_speed_mps", "avg_speed_mps", True),
                 ("min_ped_dist_m", "min_ped_dist_m", False),
@@ -58,9 +72,9 @@ def compare_legs(legs_a: list[dict[str, Any]], legs_b: list[dict[str, Any]]
     ib = {(lg["trial"], lg["leg"]): lg for lg in legs_b if lg.get("outcome") in COUNTED}
     keys = sorted(set(ia) & set(ib))
     rows = []
-    for name, outcome in RATE_METRICS:
-        xa = np.array([ia[k]["outcome"] == outcome for k in keys], dtype=bool)
-        xb = np.array([ib[k]["outcome"] == outcome for k in keys], dtype=bool)
+    for name, counts in RATE_METRICS:
+        xa = np.array([counts(ia[k]) for k in keys], dtype=bool)
+        xb = np.array([counts(ib[k]) for k in keys], dtype=bool)
         boot = paired_bootstrap(xa.astype(float), xb.astype(float))
         mc = mcnemar_exact(xa, xb)
         rows.append({"metric": name, "n": len(keys), "a": _r(xa.mean()) if keys else None,

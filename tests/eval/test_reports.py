@@ -131,3 +131,15 @@ def test_column_labels_tell_parameter_variants_apart():
     rows = [dict(ROWS[0], label="mpc", run_id="a" * 12),
             dict(ROWS[0], label="mpc[solver=osqp]", run_id="b" * 12)]
     assert column_labels(rows) == ["mpc", "mpc[solver=osqp]"]
+
+
+def test_compare_legs_splits_the_collisions_by_kind_and_strike():
+    a = [_leg("success", trial=0, leg=k) for k in range(4)]
+    b = [dict(_leg("collision", trial=0, leg=0, kind="pedestrian"), collision_struck=True),
+         dict(_leg("collision", trial=0, leg=1, kind="pedestrian"), collision_struck=False),
+         _leg("collision", trial=0, leg=2, kind="static"), _leg("success", trial=0, leg=3)]
+    rows = {r["metric"]: r for r in compare_legs(a, b)}
+    assert rows["collision_rate"]["b"] == 0.75
+    assert rows["collision_ped_rate"]["b"] == 0.5 and rows["collision_static_rate"]["b"] == 0.25
+    assert rows["collision_struck_rate"]["b"] == 0.25
+    assert rows["collision_struck_rate"]["a"] == 0.0
