@@ -70,7 +70,7 @@ def leg_outcome(proto: ProtocolConfig, collided: bool, goal_distance_m: float,
 
 
 def contact_geometry(robot_pose: np.ndarray, robot_v: float, ped_position: np.ndarray,
-                     ped_velocity: np.ndarray) -> dict[str, float]:
+                     ped_velocity: np.ndarray) -> dict[str, float | bool]:
     """Who closed the gap at a pedestrian contact. ``robot_pose`` (x, y, theta) [m, rad],
     ``robot_v`` the robot's forward speed [m/s], the pedestrian's position [m] and velocity
     [m/s], all in the world frame. Returns ``collision_bearing_deg`` (the pedestrian's
