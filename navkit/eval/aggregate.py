@@ -26,7 +26,7 @@ Which legs enter which metric (``n`` legs counted; ``aborted`` legs never count)
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,24 @@ import numpy as np
 from navkit.eval.stats import bootstrap_interval, wilson_interval
 
 COUNTED = ("success", "collision", "timeout", "error")
+
+
+def _ended_by(kind: str) -> Callable[[Mapping[str, Any]], bool]:
+    """Whether a leg ended on a contact of ``kind`` ('pedestrian' or 'static')."""
+    return lambda leg: leg["outcome"] == "collision" and leg.get("collision_kind") == kind
+
+
+#: rate metric -> whether a counted leg counts towards it; the rates of :func:`aggregate`
+#: and of the paired comparison (:mod:`navkit.eval.compare`)
+LEG_RATES: dict[str, Callable[[Mapping[str, Any]], bool]] = {
+    "success_rate": lambda leg: leg["outcome"] == "success",
+    "collision_rate": lambda leg: leg["outcome"] == "collision",
+    "collision_ped_rate": _ended_by("pedestrian"),
+    "collision_static_rate": _ended_by("static"),
+    "collision_struck_rate": lambda leg: (_ended_by("pedestrian")(leg)
+                                          and bool(leg.get("collision_struck"))),
+    "timeout_rate": lambda leg: leg["outcome"] == "timeout",
+}
 
 
 def _values(legs: Iterable[Mapping[str, Any]], key: str) -> np.ndarray:
@@ -71,12 +89,8 @@ def aggregate(legs: Sequence[Mapping[str, Any]], decision_ms: np.ndarray | None 
     outcomes = [leg["outcome"] for leg in counted]
     rate("success", outcomes.count("success"))
     rate("collision", outcomes.count("collision"))
-    kinds = [leg.get("collision_kind") for leg in counted if leg["outcome"] == "collision"]
-    out["collision_ped_rate"] = _r(kinds.count("pedestrian") / n) if n else None
-    out["collision_static_rate"] = _r(kinds.count("static") / n) if n else None
-    struck = sum(1 for leg in counted if leg["outcome"] == "collision"
-                 and leg.get("collision_kind") == "pedestrian" and leg.get("collision_struck"))
-    out["collision_struck_rate"] = _r(struck / n) if n else None
+    for name in ("collision_ped_rate", "collision_static_rate", "collision_struck_rate"):
+        out[name] = _r(sum(map(LEG_RATES[name], counted)) / n) if n else None
     rate("timeout", outcomes.count("timeout"))
     out["error_rate"] = _r(outcomes.count("error") / n) if n else None
     out["errors"] = outcomes.count("error")
@@ -126,4 +140,4 @@ def aggregate(legs: Sequence[Mapping[str, Any]], decision_ms: np.ndarray | None 
     return out
 
 
-__all__ = ["COUNTED", "aggregate"]
+__all__ = ["COUNTED", "LEG_RATES", "aggregate"]

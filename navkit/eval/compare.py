@@ -18,30 +18,15 @@ Runs are named by id, label or planner (:func:`select_runs`): ``navkit compare d
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from navkit.eval.aggregate import COUNTED
+from navkit.eval.aggregate import COUNTED, LEG_RATES
 from navkit.eval.stats import mcnemar_exact, paired_bootstrap
 from navkit.eval.store import StoreError
 
-
-def _ended_by(kind: str) -> Callable[[dict[str, Any]], bool]:
-    """Whether a leg ended on a contact of ``kind`` ('pedestrian' or 'static')."""
-    return lambda leg: leg["outcome"] == "collision" and leg.get("collision_kind") == kind
-
-
-#: rate metric -> whether a leg counts towards it (the rates of :mod:`navkit.eval.aggregate`)
-RATE_METRICS: tuple[tuple[str, Callable[[dict[str, Any]], bool]], ...] = (
-    ("success_rate", lambda leg: leg["outcome"] == "success"),
-    ("collision_rate", lambda leg: leg["outcome"] == "collision"),
-    ("collision_ped_rate", _ended_by("pedestrian")),
-    ("collision_static_rate", _ended_by("static")),
-    ("collision_struck_rate", lambda leg: _ended_by("pedestrian")(leg)
-     and bool(leg.get("collision_struck"))),
-    ("timeout_rate", lambda leg: leg["outcome"] == "timeout"))
 MEAN_METRICS = (("avg_time_s", "time_s", True), ("avg_length_m", "path_length_m", True),
                 ("avg_speed_mps", "avg_speed_mps", True),
                 ("min_ped_dist_m", "min_ped_dist_m", False),
@@ -72,7 +57,7 @@ def compare_legs(legs_a: list[dict[str, Any]], legs_b: list[dict[str, Any]]
     ib = {(lg["trial"], lg["leg"]): lg for lg in legs_b if lg.get("outcome") in COUNTED}
     keys = sorted(set(ia) & set(ib))
     rows = []
-    for name, counts in RATE_METRICS:
+    for name, counts in LEG_RATES.items():
         xa = np.array([counts(ia[k]) for k in keys], dtype=bool)
         xb = np.array([counts(ib[k]) for k in keys], dtype=bool)
         boot = paired_bootstrap(xa.astype(float), xb.astype(float))

@@ -54,6 +54,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from navkit.contract import Tracks
 from navkit.learning.demos import DemoBuffer, DemoSet
@@ -237,8 +238,7 @@ def sensed_truth(obs: Any, truth: Tracks, gate: float = TRACK_GATE_M,
     shown[gated_assignment(obs.tracks.positions, truth.positions, gate)[1]] = True
     points = obs.scan.points()
     if len(points) and len(truth):
-        d2 = ((truth.positions[:, None, :] - points[None, :, :]) ** 2).sum(-1)
-        shown |= d2.min(axis=1) < hit * hit
+        shown |= cKDTree(points).query(truth.positions, distance_upper_bound=hit)[0] < hit
     return Tracks(truth.ids[shown], truth.positions[shown], truth.velocities[shown],
                   truth.covariances[shown], truth.ages[shown])
 
