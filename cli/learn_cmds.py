@@ -102,6 +102,12 @@ _TEACHER_VIEW = typer.Option("mht", "--teacher-view",
                                   "newest scan show)")
 
 
+_CROSSINGS = typer.Option(0.0, "--crossings", min=0.0, max=1.0,
+                          help="synthetic samples per decision: the decision with a "
+                               "pedestrian on a collision course added, labelled by the "
+                               "teacher (0: none)")
+
+
 def _imitation(workers: int, **overrides: Any) -> Any:
     from navkit.learning.pipeline import ImitationConfig
 
@@ -121,12 +127,14 @@ def _best_line(name: str, res: dict[str, Any], out: Path) -> str:
 
 @train_app.command("demos")
 def train_demos(out: Path = _OUT, trials: int = typer.Option(24, "--trials", min=1),
-                teacher_view: str = _TEACHER_VIEW, workers: int = _WORKERS) -> None:
+                teacher_view: str = _TEACHER_VIEW, crossings: float = _CROSSINGS,
+                workers: int = _WORKERS) -> None:
     """The teacher (rvo) drives labelled protocol trials in the training worlds."""
     from navkit.learning.pipeline import stage_demos
 
     res = _stage(lambda p: stage_demos(out, _imitation(workers, demo_trials=trials,
-                                                       teacher_view=teacher_view), p))
+                                                       teacher_view=teacher_view,
+                                                       crossings=crossings), p))
     typer.echo(f"demos: {res['trials']} trials, {res['samples']} samples, teacher success "
                f"{res['teacher_success']:.2f}, {res['wall_s']:.0f} s")
 
@@ -147,14 +155,16 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds",
                      crowd_rounds: int = _CROWD_ROUNDS,
                      trials: int = typer.Option(16, "--trials", min=1,
                                                 help="learner-driven trials per round"),
-                     teacher_view: str = _TEACHER_VIEW, workers: int = _WORKERS) -> None:
+                     teacher_view: str = _TEACHER_VIEW, crossings: float = _CROSSINGS,
+                     workers: int = _WORKERS) -> None:
     """DAgger rounds from the CNN in --out: the learner drives, the teacher labels."""
     from navkit.learning.pipeline import stage_dagger
 
     res = _stage(lambda p: stage_dagger(out, _imitation(workers, dagger_rounds=rounds,
                                                         dagger_crowd_rounds=crowd_rounds,
                                                         dagger_trials=trials,
-                                                        teacher_view=teacher_view), p))
+                                                        teacher_view=teacher_view,
+                                                        crossings=crossings), p))
     typer.echo(_best_line("dagger", res, out))
 
 
@@ -256,6 +266,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
               dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
               crowd_rounds: int = _CROWD_ROUNDS,
               teacher_view: str = _TEACHER_VIEW,
+              crossings: float = _CROSSINGS,
               steps: int = _STEPS,
               a1_steps: int = typer.Option(300_000, "--a1-steps", min=1,
                                            help="PPO environment steps of each A1 stage"),
@@ -268,7 +279,8 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
                                               dagger_rounds=dagger_rounds,
                                               dagger_crowd_rounds=crowd_rounds,
-                                              teacher_view=teacher_view, network=network),
+                                              teacher_view=teacher_view,
+                                              crossings=crossings, network=network),
                          ppo={"total_steps": steps}, a1_ppo={"total_steps": a1_steps})
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))

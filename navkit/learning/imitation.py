@@ -252,8 +252,14 @@ class LabellingPlanner(Planner):
 
     def __init__(self, teacher: Planner, learner: Planner | None, beta: float, seed: int,
                  features: FeatureConfig | None = None, v_scale: float = 0.5,
-                 w_scale: float = 2.0, student: Any = None, teacher_view: str = "mht"):
+                 w_scale: float = 2.0, student: Any = None, teacher_view: str = "mht",
+                 crossings: float = 0.0):
         super().__init__()
+        #: synthetic samples per decision: with this probability a decision also records
+        #: the teacher's label of its Observation with a crossing pedestrian added
+        #: (:mod:`navkit.learning.augment`); the leg is driven on the recorded Observation
+        self.crossings = float(crossings)
+        self.crossing_rng = np.random.default_rng([seed, 2])
         self.teacher, self.learner, self.beta = teacher, learner, float(beta)
         self.labels = TeacherLabels(teacher, teacher_view)
         #: a learned planner configured as it will be deployed (e.g. ``barn=True``): when
@@ -280,15 +286,36 @@ class LabellingPlanner(Planner):
 
     def act(self, obs: Any) -> Command:
         label = self.labels.label(obs)
+        self._record(obs, label)
+        if self.crossings > 0 and self.crossing_rng.random() < self.crossings:
+            self._record_crossing(obs)
+        if self.drive_teacher_ or self.learner is None:
+            return label
+        return self.learner.act(obs)
+
+    def _record(self, obs: Any, label: Command) -> None:
         if self.student is None:
             self.buffer.add(drlvo_features(obs, self.features),
                             command_to_action(label.v, label.w, self.v_scale, self.w_scale))
         else:
             self.buffer.add(self.student.features_of(obs),
                             self.student.action_of(obs, label.v, label.w))
-        if self.drive_teacher_ or self.learner is None:
-            return label
-        return self.learner.act(obs)
+
+    def _record_crossing(self, obs: Any) -> None:
+        """One synthetic sample: ``obs`` (and its ground truth, for a privileged teacher)
+        with a crossing pedestrian, labelled by the teacher."""
+        from navkit.learning.augment import augmented
+
+        truth = self.labels.truth_obs_
+        made = augmented(obs, truth if self.labels.privileged else None, self.crossing_rng)
+        if made is None:
+            return
+        seen, seen_truth = made
+        if seen_truth is not None:
+            self.labels.see_truth(seen_truth)
+        self._record(seen, self.labels.label(seen))
+        if seen_truth is not None:
+            self.labels.see_truth(truth)
 
 
 def _learner(weights: str | None) -> Planner | None:
@@ -303,14 +330,15 @@ def _learner(weights: str | None) -> Planner | None:
 
 
 def labelled_trial(job: tuple[TrialSpec, str | None, float, str],
-                   teacher_view: str = "mht") -> dict[str, Any]:
+                   teacher_view: str = "mht", crossings: float = 0.0) -> dict[str, Any]:
     """Worker: one labelled training trial -> a shard file and its legs' outcomes; the
-    teacher reads ``teacher_view`` (:data:`TEACHER_VIEWS`)."""
+    teacher reads ``teacher_view`` (:data:`TEACHER_VIEWS`); ``crossings``: synthetic
+    crossing-pedestrian samples per decision (:class:`LabellingPlanner`)."""
     from navkit.eval.protocol import resolve_planner, run_trial
 
     spec, learner_weights, beta, out = job
     rec = LabellingPlanner(resolve_planner(TEACHER)(), _learner(learner_weights), beta,
-                           seed=spec.seed, teacher_view=teacher_view)
+                           seed=spec.seed, teacher_view=teacher_view, crossings=crossings)
     result = run_trial(trial_task(spec), planner=rec, truth_to=rec.labels.truth_to)
     return write_shard(rec, result, spec, out)
 

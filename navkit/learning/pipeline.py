@@ -76,6 +76,10 @@ class ImitationConfig:
     """what the teacher reads in the demonstrations and DAgger rounds: the learner's
     Observation (``mht``) or the true pedestrians (``ground-truth``; see
     :mod:`navkit.learning.imitation`)"""
+    crossings: float = 0.0
+    """synthetic samples per decision in the demonstrations and DAgger rounds: the
+    decision's Observation with a pedestrian on a collision course added, labelled by the
+    teacher (:mod:`navkit.learning.augment`); 0: none"""
     select_trials: int = 4
     """selection trials at lobby 35 (100 legs: a standard error of about 0.04; 50 legs, the
     earlier default, about 0.06, more than the differences between rounds)"""
@@ -114,7 +118,8 @@ def _labeller(cfg: ImitationConfig) -> Callable[[Any], dict[str, Any]]:
     """The collection worker of the imitation stages, its teacher reading
     ``cfg.teacher_view`` (checked here, before any worker starts)."""
     check_teacher_view(cfg.teacher_view)
-    return functools.partial(labelled_trial, teacher_view=cfg.teacher_view)
+    return functools.partial(labelled_trial, teacher_view=cfg.teacher_view,
+                             crossings=cfg.crossings)
 
 
 def stage_demos(out: Path, cfg: ImitationConfig,
@@ -128,6 +133,7 @@ def stage_demos(out: Path, cfg: ImitationConfig,
                    worker=_labeller(cfg))
     return _write_summary(stage, {"stage": "demos", "trials": len(trials),
                                   "teacher_view": cfg.teacher_view,
+                                  "crossings": cfg.crossings,
                                   "samples": meta["samples"], "wall_s": meta["wall_s"],
                                   "teacher_success": meta["teacher_success"]})
 
