@@ -7,12 +7,14 @@ import math
 import numpy as np
 import pytest
 
+from navkit.contract import Tracks
 from navkit.learning.augment import (
     PED_RADIUS,
     CrossingConfig,
     crossing_pedestrian,
     with_pedestrian,
 )
+from navkit.robot import TURTLEBOT2
 
 
 def _standing(observation, **kw):
@@ -102,3 +104,35 @@ def test_labelled_trial_records_crossings_beside_its_decisions():
     crossed, outcomes_crossed = counts[1.0]
     assert outcomes == outcomes_crossed  # the robot drove on the recorded Observations
     assert 1.5 * plain < crossed <= 2 * plain
+
+
+def test_a_privileged_teacher_sees_the_crossing_in_its_ground_truth(observation):
+    """With a ground-truth teacher the synthetic pedestrian is added to the true pedestrians
+    too, and the decision's own ground truth is restored afterwards."""
+    import dataclasses
+
+    from navkit.learning.imitation import LabellingPlanner
+    from navkit.planners.base import Command, Planner
+
+    class CountingTeacher(Planner):
+        def __init__(self):
+            super().__init__()
+            self.seen = []
+
+        def act(self, obs):
+            self.seen.append(len(obs.tracks))
+            return Command(0.2, 0.0)
+
+    obs = _standing(observation)
+    truth = dataclasses.replace(obs, tracks=Tracks(np.array([7]), np.array([[4.0, -3.0]]),
+                                                   np.zeros((1, 2)), np.zeros((1, 4, 4)),
+                                                   np.ones(1)))
+    teacher = CountingTeacher()
+    rec = LabellingPlanner(teacher, None, 1.0, seed=1, teacher_view="ground-truth",
+                           crossings=1.0)
+    rec.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    rec.labels.see_truth(truth)
+    rec.act(obs)
+    assert teacher.seen == [1, 2]  # the true pedestrian, then it and the crossing one
+    assert rec.labels.truth_obs_ is truth
+    assert len(rec.buffer) == 2
