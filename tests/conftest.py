@@ -1,11 +1,18 @@
-"""Shared fixtures: small hand-made scenarios."""
+"""Shared fixtures: small hand-made scenarios; property tests draw the same examples every run."""
 
 from __future__ import annotations
 
 import pytest
+from hypothesis import settings
 
 from navkit.scenario import Scenario
 from navkit.scenario_files import parse_scenario
+
+# Property tests search with a fixed seed (derandomize): the suite gives the same verdict on
+# every run, as the project's determinism asks; a new edge case is found by changing the code
+# or the strategies, not by the calendar.
+settings.register_profile("navkit", derandomize=True)
+settings.load_profile("navkit")
 
 
 def room_scenario(size: float = 12.0, **overrides) -> Scenario:
