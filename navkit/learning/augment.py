@@ -38,9 +38,10 @@ import numpy as np
 
 from navkit.contract import Observation, Tracks
 from navkit.geometry import cast_scan
+from navkit.scenario import CrowdConfig
 
-#: pedestrian body radius [m] (the crowd's, navkit.scenario)
-PED_RADIUS = 0.35
+#: pedestrian body radius [m]: the crowd's default (navkit.scenario.CrowdConfig)
+PED_RADIUS = float(CrowdConfig.model_fields["radius"].default)
 _NO_SEGMENTS = np.zeros((0, 4))
 
 
@@ -100,10 +101,8 @@ def with_pedestrian(obs: Observation, position: np.ndarray, velocity: np.ndarray
     t = obs.tracks
     new_id = int(t.ids.max()) + 1 if len(t) else 1
     cov = np.diag([0.05 ** 2, 0.05 ** 2, 0.1 ** 2, 0.1 ** 2])[None]
-    tracks = Tracks(np.append(t.ids, new_id).astype(t.ids.dtype if len(t) else np.int64),
-                    np.vstack([t.positions.reshape(-1, 2), p[None]]),
-                    np.vstack([t.velocities.reshape(-1, 2), vel[None]]),
-                    np.concatenate([t.covariances.reshape(-1, 4, 4), cov]),
+    tracks = Tracks(np.append(t.ids, new_id), np.vstack([t.positions, p[None]]),
+                    np.vstack([t.velocities, vel[None]]), np.concatenate([t.covariances, cov]),
                     np.append(t.ages, 2.0))
     return dataclasses.replace(obs, scan=dataclasses.replace(scan, ranges=scans[-1]),
                                scan_history=tuple(scans), tracks=tracks)
@@ -144,13 +143,13 @@ def augmented(obs: Observation, truth: Any, rng: np.random.Generator,
               cfg: CrossingConfig | None = None) -> tuple[Observation, Any] | None:
     """(``obs`` with a crossing pedestrian, the ground-truth Observation ``truth`` with the
     same pedestrian, or None without one), or None when no pedestrian could be placed."""
+    cfg = cfg or CrossingConfig()
     drawn = crossing_pedestrian(obs, rng, cfg)
     if drawn is None:
         return None
     p, v = drawn
-    radius = (cfg or CrossingConfig()).radius
-    return (with_pedestrian(obs, p, v, radius),
-            None if truth is None else with_pedestrian(truth, p, v, radius))
+    return (with_pedestrian(obs, p, v, cfg.radius),
+            None if truth is None else with_pedestrian(truth, p, v, cfg.radius))
 
 
 __all__ = ["CrossingConfig", "PED_RADIUS", "augmented", "crossing_pedestrian",

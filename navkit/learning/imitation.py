@@ -206,10 +206,12 @@ class TeacherLabels:
         """What ``run_trial`` hands the ground truth to (None: not privileged)."""
         return self.see_truth if self.privileged else None
 
-    def label(self, obs: Any) -> Command:
+    def label(self, obs: Any, truth: Any = None) -> Command:
+        """The teacher's command at ``obs``; a privileged view reads ``truth`` (default: the
+        ground truth :meth:`see_truth` received for this decision)."""
         if not self.privileged:
             return self.teacher.act(obs)
-        truth = self.truth_obs_
+        truth = truth if truth is not None else self.truth_obs_
         if truth is None or truth.step != obs.step:
             raise RuntimeError("privileged teacher without the decision's ground truth: run "
                                "the trial with truth_to=see_truth")
@@ -306,16 +308,11 @@ class LabellingPlanner(Planner):
         with a crossing pedestrian, labelled by the teacher."""
         from navkit.learning.augment import augmented
 
-        truth = self.labels.truth_obs_
-        made = augmented(obs, truth if self.labels.privileged else None, self.crossing_rng)
-        if made is None:
-            return
-        seen, seen_truth = made
-        if seen_truth is not None:
-            self.labels.see_truth(seen_truth)
-        self._record(seen, self.labels.label(seen))
-        if seen_truth is not None:
-            self.labels.see_truth(truth)
+        truth = self.labels.truth_obs_ if self.labels.privileged else None
+        made = augmented(obs, truth, self.crossing_rng)
+        if made is not None:
+            seen, seen_truth = made
+            self._record(seen, self.labels.label(seen, seen_truth))
 
 
 def _learner(weights: str | None) -> Planner | None:
