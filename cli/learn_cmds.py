@@ -177,7 +177,7 @@ def _ppo(kind: str, out: Path, steps: int, workers: int, teacher_view: str) -> N
     typer.echo(_best_line(kind, res, out))
 
 
-_STEPS = typer.Option(400_000, "--steps", min=1, help="PPO environment steps")
+_STEPS = typer.Option(300_000, "--steps", min=1, help="PPO environment steps")
 
 
 @train_app.command("drlvo")

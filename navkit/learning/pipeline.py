@@ -80,9 +80,10 @@ class ImitationConfig:
     """synthetic samples per decision in the demonstrations and DAgger rounds: the
     decision's Observation with a pedestrian on a collision course added, labelled by the
     teacher (:mod:`navkit.learning.augment`); 0: none"""
-    select_trials: int = 4
-    """selection trials at lobby 35 (100 legs: a standard error of about 0.04; 50 legs, the
-    earlier default, about 0.06, more than the differences between rounds)"""
+    select_trials: int = 12
+    """selection trials at lobby 35, also of the PPO stages (300 legs: a paired difference of
+    two near-identical policies has a 95 % interval of about +-0.055 there, +-0.10 on the
+    100 legs of the earlier default; docs/learning.md, "Session 13")"""
     select_goals: int = 25
     """legs of a selection trial (the lobby's goal sequence)"""
     workers: int = 2
@@ -274,11 +275,12 @@ class PipelineConfig:
 #: and 4 epochs; smaller minibatches for the small network; the KL stop at 0.5 only (at 0.03
 #: it ended every epoch of the first iterations, where the imitation term moves an untrained
 #: policy far); the Gaussian of A1-RC starts at a standard deviation of 0.6 (of the action
-#: range [-1, 1]).
+#: range [-1, 1]); a selection every 24 iterations (at 10 Hz about 60,000 steps, as DRL-VO's
+#: 12).
 A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
                           "batch_size": 256, "bc_coef": 1.0, "bc_final": 0.01,
                           "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5,
-                          "target_kl": 0.5}
+                          "target_kl": 0.5, "select_every": 24}
 
 
 def stage_a1(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress,

@@ -77,7 +77,7 @@ PPO_KINDS = tuple(ROLLOUT_OFFSETS)
 class PPOConfig:
     """PPO settings (defaults: what ``navkit train all`` runs)."""
 
-    total_steps: int = 400_000
+    total_steps: int = 300_000
     legs_per_trial: int = 10
     trials_per_iter: int = 2
     n_epochs: int = 3
@@ -101,9 +101,11 @@ class PPOConfig:
     teacher_view: str = "mht"
     """what the teacher of the imitation term reads: ``mht`` (the learner's Observation) or
     ``ground-truth`` (the true pedestrians; :class:`~navkit.learning.imitation.TeacherLabels`)"""
-    select_every: int = 6
-    """iterations between selections (2 x 25 lobby legs each)"""
-    select_trials: int = 2
+    select_every: int = 12
+    """iterations between selections (about 60,000 environment steps)"""
+    select_trials: int = 12
+    """protocol trials of 25 lobby legs a selection scores (300 legs, about 1.5 min on two
+    cores)"""
     select_goals: int = 25
     workers: int = 2
     threads: int = 2
