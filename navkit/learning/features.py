@@ -95,6 +95,9 @@ class FeatureConfig:
     subgoal: Literal["pursuit", "visible"] = "pursuit"
     """``pursuit``: the path's pure-pursuit point as given; ``visible``: pulled back along the
     path until the straight segment to it is free for the robot (:func:`visible_subgoal`)"""
+    subgoal_margin: float = 0.0
+    """with ``visible``: how much farther than the robot's radius from the static map the
+    segment to the sub-goal keeps [m]"""
 
     def __post_init__(self) -> None:
         if self.n_scans < 1 or self.sectors < 1 or self.grid_cells < 1:
@@ -102,6 +105,8 @@ class FeatureConfig:
         if self.range_scale <= 0 or self.cell_size <= 0 or self.velocity_scale <= 0 \
                 or self.lookahead <= 0:
             raise ValueError("range_scale, cell_size, velocity_scale and lookahead must be > 0")
+        if self.subgoal_margin < 0:
+            raise ValueError(f"subgoal_margin must be >= 0, got {self.subgoal_margin}")
         if self.fov not in ("front", "full"):
             raise ValueError(f"fov must be 'front' or 'full', got {self.fov!r}")
         if self.invalid not in ("max", "zero"):
@@ -275,12 +280,12 @@ SEGMENT_STEP_M = 0.05
 SEGMENT_SKIP_M = 0.25
 
 
-def visible_subgoal(obs: Observation) -> np.ndarray:
+def visible_subgoal(obs: Observation, margin: float = 0.0) -> np.ndarray:
     """The sub-goal (2,) [m, robot frame] the robot can drive to in a straight line.
 
     ``obs.subgoal`` (the path's pursuit point) when the segment from the robot to it keeps the
-    robot's radius from the static map (``obs.grid``'s clearance, sampled every 5 cm beyond
-    the first 25 cm); otherwise the farthest path point between the robot's nearest path
+    robot's radius plus ``margin`` [m] from the static map (``obs.grid``'s clearance, sampled
+    every 5 cm beyond the first 25 cm); otherwise the farthest path point between the robot's nearest path
     point and the pursuit point whose segment does; failing that, the path point after the
     nearest. A path of fewer than 2 points leaves the sub-goal as it is.
     """
@@ -301,7 +306,7 @@ def visible_subgoal(obs: Observation) -> np.ndarray:
         wy = y + s * pts[:, 0] + c * pts[:, 1]
         j = np.clip(((wx - grid.origin[0]) / grid.resolution).astype(int), 0, nx - 1)
         i = np.clip(((wy - grid.origin[1]) / grid.resolution).astype(int), 0, ny - 1)
-        return bool((grid.clearance[i, j] >= obs.robot.radius).all())
+        return bool((grid.clearance[i, j] >= obs.robot.radius + margin).all())
 
     if reachable(sub):
         return sub
@@ -346,7 +351,8 @@ def drlvo_features(obs: Observation, config: FeatureConfig = DEFAULT) -> DRLVOFe
     history = obs.scan_history if len(obs.scan_history) else (scan.ranges,)
     lidar = lidar_rows(history, scan.angle_min, scan.angle_increment, scan.range_max, config)
     peds = pedestrian_grids(obs.tracks.positions, obs.tracks.velocities, config)
-    sub = visible_subgoal(obs) if config.subgoal == "visible" else obs.subgoal
+    sub = (visible_subgoal(obs, config.subgoal_margin) if config.subgoal == "visible"
+           else obs.subgoal)
     return DRLVOFeatures(lidar, peds, subgoal_feature(sub, config))
 
 

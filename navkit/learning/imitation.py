@@ -79,11 +79,6 @@ TRAIN_WORLDS: dict[str, tuple[int, int]] = {"lobby": (5, 55), "office": (5, 35),
                                             "hallway": (5, 35), "open": (5, 30)}
 TRAIN_SEED = 10_000_000
 SELECT_SEED = 20_000_000
-#: how far from the static map a random training goal may lie [m]: the robot's radius (0.3 m)
-#: plus 0.15 m, as near as the lobby's own goals come to its obstacles (0.45 m at the start of
-#: its 18th leg, beside a thin barrier's end); 0.8 m before session 14 kept every training leg
-#: from starting beside an obstacle (docs/learning.md, "Session 14")
-TRAIN_GOAL_CLEARANCE_M = 0.45
 Progress = Callable[[float, float, str], None]
 
 
@@ -133,8 +128,7 @@ def training_trials(count: int, first: int, goals: int = 10,
 
 def random_goal_sequence(scenario: Any, rng: np.random.Generator, count: int,
                          step_min: float = 4.2, step_max: float = 7.0,
-                         clearance: float = TRAIN_GOAL_CLEARANCE_M, margin: float = 1.0
-                         ) -> list[tuple[float, float]]:
+                         clearance: float = 0.8, margin: float = 1.0) -> list[tuple[float, float]]:
     """``count`` goals in free space (``clearance`` [m] from the static map) inside the box
     of the world's own goals grown by ``margin`` [m], each ``step_min``-``step_max`` [m] from
     the one before (the original's 4.2-7 m training goals) and reachable from it."""
@@ -620,8 +614,8 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
 
 
 __all__ = ["FitConfig", "LabellingPlanner", "SCAN_HIT_M", "SELECT_SEED", "STOP_LABEL",
-           "TEACHER", "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_GOAL_CLEARANCE_M", "TRAIN_SEED",
-           "TRAIN_WORLDS", "TeacherLabels", "TrialSpec", "append_log", "better", "check_teacher_view",
+           "TEACHER", "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_SEED", "TRAIN_WORLDS",
+           "TeacherLabels", "TrialSpec", "append_log", "better", "check_teacher_view",
            "collect", "fit_policy", "label_weights", "labelled_trial", "load_state",
            "no_progress", "pool_map", "protocol_score", "random_goal_sequence",
            "sensed_truth", "shard_files", "tracked_truth", "training_trials", "trial_task",

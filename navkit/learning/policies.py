@@ -98,6 +98,10 @@ class LearnedParams(PlannerParams):
         "pursuit point, the paper's), 'visible' (pulled back along the path until the robot "
         "can reach it in a straight line, navkit.learning.features.visible_subgoal) or 'file' "
         "(what the weights were trained with) [-]")
+    subgoal_margin: float = Field(0.2, ge=0, le=1.0, description="with the visible "
+        "sub-goal: how much farther than the robot's radius from the static map the straight "
+        "segment to it keeps; 0 with barn, whose gaps are narrow (docs/learning.md, 'Session "
+        "14') [m]")
     barn: bool = Field(False, description="the paper's BARN deployment: full 270 deg lidar "
                        "history, zero pedestrian grids, barn_lookahead sub-goal, speed switch "
                        "[-]")
@@ -206,10 +210,12 @@ class _LearnedPlanner(_WeightsPlanner):
         self._set_threads()
         self.model_, self.forward_, self.features_, self.info_ = self.load()
         if self.params.subgoal != "file":
-            self.features_ = dataclasses.replace(self.features_, subgoal=self.params.subgoal)
+            self.features_ = dataclasses.replace(self.features_, subgoal=self.params.subgoal,
+                                                 subgoal_margin=self.params.subgoal_margin)
         if self.params.barn:
             self.features_ = dataclasses.replace(self.features_, fov="full",
-                                                 lookahead=self.params.barn_lookahead)
+                                                 lookahead=self.params.barn_lookahead,
+                                                 subgoal_margin=0.0)
         self.safety_fired_ = 0
 
     def features_of(self, obs: Observation) -> DRLVOFeatures:

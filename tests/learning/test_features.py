@@ -185,6 +185,25 @@ def test_visible_subgoal_does_not_cut_the_corner_of_a_door_post(observation):
     assert np.allclose(paper, np.clip(obs.subgoal / DEFAULT.lookahead, -1, 1), atol=1e-6)
 
 
+def test_visible_subgoal_margin_keeps_the_segment_farther_from_a_corner(observation):
+    """A wall ends at (1, 0.6) and the path passes its end 0.4 m away: the straight line to
+    the pursuit point keeps the robot's radius (0.3 m) but not 0.3 m more, so a margin pulls
+    the sub-goal back to a path point whose segment keeps radius + margin."""
+    from navkit.learning.features import FeatureConfig, drlvo_features, visible_subgoal
+
+    wall = np.array([[1.0, -5.0, 1.0, 0.6]])
+    path = np.vstack([np.linspace((0.0, 0.0), (0.0, 1.0), 11),
+                      np.linspace((0.1, 1.0), (3.0, 1.0), 30)])
+    obs = observation(pose=(0.0, 1.0, 0.0), goal=(3.0, 1.0), segments=wall, path=path[10:])
+    assert np.array_equal(visible_subgoal(obs), obs.subgoal)  # 0.4 m from the corner
+    sub = visible_subgoal(obs, margin=0.3)
+    assert not np.allclose(sub, obs.subgoal) and np.hypot(*sub) < np.hypot(*obs.subgoal)
+    margin = FeatureConfig(subgoal="visible", subgoal_margin=0.3)
+    assert np.allclose(drlvo_features(obs, margin).goal, sub / margin.lookahead, atol=1e-6)
+    with pytest.raises(ValueError, match="subgoal_margin"):
+        FeatureConfig(subgoal_margin=-0.1)
+
+
 def test_feature_files_from_before_the_subgoal_key_read_as_pursuit():
     from navkit.learning.features import FeatureConfig
 

@@ -128,6 +128,7 @@ def test_barn_option_switches_speed_and_hides_pedestrians(weights_file, observat
     planner = DRLVOPlanner(weights=str(weights_file()), barn=True)
     planner.reset(JACKAL, np.array([5.0, 0.0]), seed=0)
     assert planner.features_.fov == "full" and planner.features_.lookahead == 1.0
+    assert planner.features_.subgoal_margin == 0.0  # BARN's narrow gaps: no sub-goal margin
     clear = observation(robot=JACKAL)
     near = observation(robot=JACKAL, segments=np.array([[1.5, -2.0, 1.5, 2.0]]))  # 1.5 m ahead
     side = observation(robot=JACKAL, segments=np.array([[-2.0, 1.2, 3.0, 1.2]]))  # beside
@@ -141,6 +142,16 @@ def test_barn_option_switches_speed_and_hides_pedestrians(weights_file, observat
     view = planner._barn_view(crowd)
     assert len(view.tracks) == 0
     assert np.hypot(*view.subgoal) == pytest.approx(1.0, abs=0.05)
+
+
+def test_the_visible_subgoal_margin_reaches_the_features(weights_file):
+    """The planners deploy the visible sub-goal with a 0.2 m margin, a parameter."""
+    crowd = DRLVOPlanner(weights=str(weights_file()))
+    crowd.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    assert crowd.features_.subgoal == "visible" and crowd.features_.subgoal_margin == 0.2
+    tight = DRLVOPlanner(weights=str(weights_file()), subgoal_margin=0.05)
+    tight.reset(TURTLEBOT2, np.array([5.0, 0.0]), seed=0)
+    assert tight.features_.subgoal_margin == 0.05
 
 
 def test_bfloat16_precision_is_close_to_float32(weights_file, observation):
