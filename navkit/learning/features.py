@@ -287,8 +287,7 @@ def visible_subgoal(obs: Observation, margin: float = 0.0) -> np.ndarray:
     robot's radius plus ``margin`` [m] from the static map (``obs.grid``'s clearance, sampled
     every 5 cm beyond the first 25 cm); otherwise the farthest path point between the
     robot's nearest path point and the pursuit point whose segment does; failing that, the
-    path point after the
-    nearest. A path of fewer than 2 points leaves the sub-goal as it is.
+    path point after the nearest. A path of fewer than 2 points leaves the sub-goal as it is.
     """
     path = np.asarray(obs.path, dtype=float)
     sub = np.asarray(obs.subgoal, dtype=float).reshape(2)
