@@ -160,8 +160,12 @@ def stage_cnn(out: Path, cfg: ImitationConfig, progress: Progress = no_progress)
             best = s | {"epoch": e}
     assert best is not None
     shutil.copyfile(best["file"], stage / "best.pt")
+    scoring_s = sum(float(scores[f"epoch-{e}"]["score_s"]) for e in cfg.cnn_select_epochs
+                    if f"epoch-{e}" in scores)
     return _write_summary(stage, {"stage": "cnn", "config": asdict(fit), "best": best,
-                                  "epochs": state["epochs"], "wall_s": state["wall_s"],
+                                  "epochs": state["epochs"],
+                                  "wall_s": state["wall_s"] + scoring_s,
+                                  "fit_wall_s": state["wall_s"], "scoring_wall_s": scoring_s,
                                   "samples": state["samples"]})
 
 

@@ -34,6 +34,11 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert set(record["stages"]) == {"demos", "cnn", "dagger", "drlvo"}
     demos = json.loads((out / "demos" / "summary.json").read_text())
     assert demos["samples"] > 0 and 0.0 <= demos["teacher_success"] <= 1.0
+    cnn = json.loads((out / "cnn" / "summary.json").read_text())
+    scores = json.loads((out / "cnn" / "scores.json").read_text())
+    assert cnn["scoring_wall_s"] > 0  # the selections count in the stage's wall time
+    assert cnn["scoring_wall_s"] == pytest.approx(sum(s["score_s"] for s in scores.values()))
+    assert cnn["wall_s"] == pytest.approx(cnn["fit_wall_s"] + cnn["scoring_wall_s"])
     dagger = json.loads((out / "dagger" / "summary.json").read_text())
     assert dagger["rounds"][0]["samples_total"] > demos["samples"]  # the learner's states
     assert [r["round"] for r in dagger["rounds"]] == [1, 2]
