@@ -151,17 +151,17 @@ def stage_cnn(out: Path, cfg: ImitationConfig, progress: Progress = no_progress)
     scores_path = stage / "scores.json"
     scores = json.loads(scores_path.read_text()) if scores_path.exists() else {}
     best = None
+    scoring_s = 0.0
     for e in cfg.cnn_select_epochs:
         if e > len(state["epochs"]):
             continue
         s = _score(stage, stage / f"epoch-{e}.pt", "cnn", cfg, scores, f"epoch-{e}")
         scores_path.write_text(json.dumps(scores, indent=1))
+        scoring_s += float(s["score_s"])
         if better(s, best):
             best = s | {"epoch": e}
     assert best is not None
     shutil.copyfile(best["file"], stage / "best.pt")
-    scoring_s = sum(float(scores[f"epoch-{e}"]["score_s"]) for e in cfg.cnn_select_epochs
-                    if f"epoch-{e}" in scores)
     return _write_summary(stage, {"stage": "cnn", "config": asdict(fit), "best": best,
                                   "epochs": state["epochs"],
                                   "wall_s": state["wall_s"] + scoring_s,

@@ -104,8 +104,8 @@ class PPOConfig:
     select_every: int = 12
     """iterations between selections (about 60,000 environment steps)"""
     select_trials: int = 12
-    """protocol trials of 25 lobby legs a selection scores (300 legs: 195-225 s of the two
-    cores with the shipped network)"""
+    """protocol trials of 25 lobby legs a selection scores (300 legs: 195-260 s of the two
+    cores, measured in sessions 14 and 15)"""
     select_goals: int = 25
     workers: int = 2
     threads: int = 2
