@@ -86,7 +86,7 @@ class _Progress:
 _OUT = typer.Option(DEFAULT_OUT, "--out", help="working folder for data, checkpoints, logs")
 _WORKERS = typer.Option(2, "--workers", min=1, help="processes for the trials")
 _NETWORK = typer.Option("cpu", "--network",
-                        help="cpu | cpu-near | compact | paper (paper: a GPU network)")
+                        help="cpu | cpu-near | cpu-set | compact | paper (paper: a GPU network)")
 
 
 _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,

@@ -67,6 +67,10 @@ class NetworkSpec:
     near_m: float | None = None
     """``split`` only: also feed the lidar convolution each lidar value's nearness
     (:class:`Nearness`, zero beyond ``near_m`` [m]); None: the scaled ranges alone"""
+    set_points: int = 24
+    """``set`` only: the occupied pedestrian cells read, nearest the robot first [-]"""
+    set_width: int = 64
+    """``set`` only: width of the per-cell MLP and of the pooled pedestrian features [-]"""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -77,6 +81,7 @@ NETWORKS: dict[str, NetworkSpec] = {
     "compact": NetworkSpec("compact", 8, (8, 16, 32), stem_stride=2, pool_stride=2),
     "cpu": NetworkSpec("cpu", 16, (32, 64, 32), encoder="split"),
     "cpu-near": NetworkSpec("cpu-near", 16, (32, 64, 32), encoder="split", near_m=3.0),
+    "cpu-set": NetworkSpec("cpu-set", 16, (32, 64, 32), encoder="set"),
 }
 
 
@@ -233,6 +238,64 @@ class SplitEncoder(nn.Module):
                          dim=1)
 
 
+class SetEncoder(nn.Module):
+    """The ``cpu-set`` encoder: the lidar rows as in :class:`SplitEncoder`, the pedestrian
+    grids read as a set of points (after Zaheer et al., "Deep Sets", NeurIPS 2017).
+
+    Of the two velocity grids' occupied cells (a non-zero velocity) the ``spec.set_points``
+    nearest the robot become points (x / 10, y / 10, vx, vy, distance / 10, closing speed)
+    at their cell centres [m / 10 and the grids' velocity units]; an MLP of ``spec.set_width``
+    maps each, and the features are their maximum (empty slots count as zero) and their
+    mean. A velocity obstacle is a union over pedestrians of a function of one pedestrian's
+    relative position and velocity; a max over per-pedestrian features is that shape, where
+    strided convolutions must learn it from where in the grid a pedestrian falls. The same
+    observation as the paper's, read differently.
+    """
+
+    def __init__(self, spec: NetworkSpec, lidar_rows: int = 20):
+        super().__init__()
+        l1, l2, _ = spec.widths
+        self.lidar_rows, self.points = lidar_rows, spec.set_points
+        self.lidar = nn.Sequential(nn.Conv1d(lidar_rows, l1, 5, stride=2, padding=2),
+                                   nn.ReLU(inplace=True),
+                                   nn.Conv1d(l1, l2, 3, stride=2, padding=1),
+                                   nn.ReLU(inplace=True), nn.Flatten())
+        w = spec.set_width
+        self.point = nn.Sequential(nn.Linear(6, w), nn.ReLU(inplace=True), nn.Linear(w, w),
+                                   nn.ReLU(inplace=True))
+        n, cell = IMAGE_SIZE, 0.25
+        rows, cols = torch.meshgrid(torch.arange(n), torch.arange(n), indexing="ij")
+        x = (rows.flatten().float() + 0.5) * cell
+        y = n * cell / 2 - (cols.flatten().float() + 0.5) * cell
+        self.register_buffer("cell_xy", torch.stack([x, y], dim=1), persistent=False)
+        self.register_buffer("cell_dist", torch.hypot(x, y), persistent=False)
+        self.out_dim = l2 * (IMAGE_SIZE // 4) + 2 * w
+
+    def pedestrian_points(self, grids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(points (B, K, 6), mask (B, K)) of the grids (B, 2, n, n)."""
+        v = grids.flatten(2).transpose(1, 2)  # (B, n*n, 2)
+        occupied = v.abs().sum(-1) > 0
+        score = torch.where(occupied, -self.cell_dist, torch.full_like(self.cell_dist, -1e9))
+        top, idx = torch.topk(score, self.points, dim=1)
+        mask = top > -1e8
+        xy = self.cell_xy[idx]
+        vel = torch.gather(v, 1, idx.unsqueeze(-1).expand(-1, -1, 2))
+        d = self.cell_dist[idx].unsqueeze(-1)
+        closing = -(xy * vel).sum(-1, keepdim=True) / d
+        pts = torch.cat([xy / 10.0, vel, d / 10.0, closing], dim=-1)
+        return pts * mask.unsqueeze(-1), mask
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        lidar = image[:, 0, :self.lidar_rows, :].contiguous()
+        pts, mask = self.pedestrian_points(image[:, 1:])
+        f = self.point(pts) * mask.unsqueeze(-1)
+        count = mask.sum(1, keepdim=True).clamp(min=1)
+        return torch.cat([self.lidar(lidar), f.max(dim=1).values, f.sum(1) / count], dim=1)
+
+
+ENCODERS: dict[str, type[nn.Module]] = {"split": SplitEncoder, "set": SetEncoder}
+
+
 def split_flat(obs: torch.Tensor, size: int = IMAGE_SIZE) -> tuple[torch.Tensor, torch.Tensor]:
     """Flat observations (B, 3 size^2 + 2) -> image (B, 3, size, size), sub-goal (B, 2)."""
     n = CHANNELS * size * size
@@ -245,7 +308,8 @@ class FeatureNet(nn.Module):
     def __init__(self, spec: NetworkSpec):
         super().__init__()
         self.spec = spec
-        self.backbone = Backbone(spec) if spec.encoder == "resnet" else SplitEncoder(spec)
+        self.backbone = (Backbone(spec) if spec.encoder == "resnet"
+                         else ENCODERS[spec.encoder](spec))
         self.fc = nn.Sequential(nn.Linear(self.backbone.out_dim + 2, spec.feature_dim),
                                 nn.ReLU(inplace=True))
         self.out_dim = spec.feature_dim

@@ -69,11 +69,12 @@ from navkit.robot import RobotSpec
 class LearnedParams(PlannerParams):
     """Parameters shared by the learned planners."""
 
-    network: Literal["cpu", "cpu-near", "compact", "paper"] | None = Field(
+    network: Literal["cpu", "cpu-near", "cpu-set", "compact", "paper"] | None = Field(
         None, description="network variant [-]; None: the weights file's, or 'cpu' for the "
         "shipped file. 'cpu' (the CPU-shaped encoder of the "
         "same observation), 'cpu-near' (the same, its lidar convolution also reading each "
-        "range's nearness), 'compact' (the original's topology, narrowed) or 'paper' (the "
+        "range's nearness), 'cpu-set' (the pedestrian grids read as a set of points), "
+        "'compact' (the original's topology, narrowed) or 'paper' (the "
         "original 2.63 M-parameter network); each needs weights trained with it")
     weights: str | None = Field(None, description="weight file [path]; default: the shipped "
                                 "<planner>-<network>.pt")

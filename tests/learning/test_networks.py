@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
@@ -131,6 +132,32 @@ def test_nearness_spreads_the_last_metres_and_is_zero_beyond():
     assert float(out[0, 1, 0] - out[0, 1, 1]) > 4.9 * float(rows[0, 0, 1] - rows[0, 0, 0])
     net = ActorCritic("cpu-near")
     assert net.features.backbone.lidar[1].in_channels == 40  # 20 rows and their nearness
+
+
+def test_the_set_encoder_reads_each_pedestrian_at_its_cell_nearest_first():
+    from navkit.learning.features import pedestrian_grids
+    from navkit.learning.networks import SetEncoder, network_spec
+
+    enc = SetEncoder(network_spec("cpu-set"))
+    pos = np.array([[3.1, -2.2], [0.6, 0.3], [12.0, 8.0]])
+    vel = np.array([[0.5, 0.1], [-0.4, 0.2], [0.3, 0.3]])
+    grids = torch.from_numpy(pedestrian_grids(pos, vel))[None]
+    pts, mask = enc.pedestrian_points(grids)
+    assert mask[0].tolist() == [True] * 3 + [False] * (enc.points - 3)
+    order = [1, 0, 2]  # nearest first
+    xy = pts[0, :3, :2].numpy() * 10.0
+    assert np.all(np.abs(xy - pos[order]) <= 0.125 + 1e-6)  # within half a 0.25 m cell
+    assert np.allclose(pts[0, :3, 2:4].numpy(), vel[order] / 2.0, atol=1e-6)  # grid units
+    assert float(pts[0, 3:].abs().sum()) == 0.0
+    # the features do not depend on the order of the pedestrians, and an empty grid works
+    net = ActorCritic("cpu-set")
+    obs = torch.zeros(2, net.features.backbone.cell_xy.shape[0] * 3 + 2)
+    obs[0, 6400:] = torch.cat([grids.flatten(), torch.zeros(2)])
+    perm = pedestrian_grids(pos[::-1], vel[::-1])
+    obs[1, 6400:] = torch.cat([torch.from_numpy(perm).flatten(), torch.zeros(2)])
+    out = net(obs)
+    assert torch.allclose(out[0], out[1])
+    assert torch.isfinite(net(torch.zeros(1, obs.shape[1]))).all()
 
 
 def test_the_planners_accept_every_network_variant():
