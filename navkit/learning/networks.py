@@ -198,6 +198,13 @@ class Nearness(nn.Module):
         return torch.cat([rows, torch.clamp(1.0 - r / self.near_m, min=0.0)], dim=1)
 
 
+def lidar_layers(rows: int, l1: int, l2: int) -> list[nn.Module]:
+    """The lidar rows as a 1-D signal of ``rows`` channels over the sectors: conv k5 s2 to
+    ``l1`` channels, conv k3 s2 to ``l2``, each with ReLU, flattened (80 sectors -> 20)."""
+    return [nn.Conv1d(rows, l1, 5, stride=2, padding=2), nn.ReLU(inplace=True),
+            nn.Conv1d(l1, l2, 3, stride=2, padding=1), nn.ReLU(inplace=True), nn.Flatten()]
+
+
 class SplitEncoder(nn.Module):
     """A CPU-shaped encoder of the same DRL-VO image (the ``cpu`` network).
 
@@ -218,12 +225,7 @@ class SplitEncoder(nn.Module):
         p1 = spec.stem_channels
         self.lidar_rows = lidar_rows
         near = [] if spec.near_m is None else [Nearness(spec.near_m)]
-        self.lidar = nn.Sequential(*near,
-                                   nn.Conv1d(lidar_rows * (1 + len(near)), l1, 5, stride=2,
-                                             padding=2),
-                                   nn.ReLU(inplace=True),
-                                   nn.Conv1d(l1, l2, 3, stride=2, padding=1),
-                                   nn.ReLU(inplace=True), nn.Flatten())
+        self.lidar = nn.Sequential(*near, *lidar_layers(lidar_rows * (1 + len(near)), l1, l2))
         self.peds = nn.Sequential(nn.Conv2d(2, p1, 4, stride=4), nn.ReLU(inplace=True),
                                   nn.Conv2d(p1, p2, 3, stride=2, padding=1),
                                   nn.ReLU(inplace=True),
@@ -256,10 +258,7 @@ class SetEncoder(nn.Module):
         super().__init__()
         l1, l2, _ = spec.widths
         self.lidar_rows, self.points = lidar_rows, spec.set_points
-        self.lidar = nn.Sequential(nn.Conv1d(lidar_rows, l1, 5, stride=2, padding=2),
-                                   nn.ReLU(inplace=True),
-                                   nn.Conv1d(l1, l2, 3, stride=2, padding=1),
-                                   nn.ReLU(inplace=True), nn.Flatten())
+        self.lidar = nn.Sequential(*lidar_layers(lidar_rows, l1, l2))
         w = spec.set_width
         self.point = nn.Sequential(nn.Linear(6, w), nn.ReLU(inplace=True), nn.Linear(w, w),
                                    nn.ReLU(inplace=True))
