@@ -193,6 +193,8 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         shutil.copyfile(out / "cnn" / "best.pt", stage / "best.pt")
     files = shard_files(out / "demos")
     first = cfg.demo_trials
+    # the rounds refit the cnn stage's network, whatever this call's cfg.network says
+    network = (_summary(out / "cnn") or {}).get("config", {}).get("network", cfg.network)
     for r in range(1, cfg.dagger_rounds + cfg.dagger_crowd_rounds + 1):
         rdir = stage / f"round-{r}"
         crowd = {"lobby": cfg.dagger_crowd} if r > cfg.dagger_rounds else None
@@ -210,7 +212,6 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         meta = collect(rdir / "data", trials, str(learner), beta, cfg.workers, progress,
                        f"dagger round {r} (trials)", worker=_labeller(cfg))
         files += shard_files(rdir / "data")
-        network = (_summary(out / "cnn") or {}).get("config", {}).get("network", cfg.network)
         fit = FitConfig(network=network, epochs=cfg.dagger_epochs, lr=cfg.dagger_lr,
                         lr_final=cfg.dagger_lr * 0.1, seed=cfg.seed + r)
         fitted = fit_policy(rdir / "fit", files, fit, "cnn", init=learner,
@@ -232,7 +233,7 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         state["wall_s"] = rec["wall_s"]
         state_path.write_text(json.dumps(state, indent=1))
         append_log(stage / "log.jsonl", {"event": "round", **rec})
-    return _write_summary(stage, {"stage": "dagger", "config": asdict(cfg),
+    return _write_summary(stage, {"stage": "dagger", "config": asdict(cfg) | {"network": network},
                                   "rounds": state["rounds"], "best": state["best"],
                                   "wall_s": state["wall_s"]})
 
