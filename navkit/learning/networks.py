@@ -63,7 +63,9 @@ class NetworkSpec:
     encoder: str = "resnet"
     """``resnet``: :class:`Backbone` on the 3 x 80 x 80 image; ``split``: :class:`SplitEncoder`
     (then ``stem_channels`` and ``widths`` are its pedestrian-grid channels and its
-    (lidar conv 1, lidar conv 2, pedestrian conv 2 and 3) channels)"""
+    (lidar conv 1, lidar conv 2, pedestrian conv 2 and 3) channels); ``set``:
+    :class:`SetEncoder` (``widths[:2]`` its lidar convolution's channels, the pedestrians
+    through ``set_points`` and ``set_width``)"""
     near_m: float | None = None
     """``split`` only: also feed the lidar convolution each lidar value's nearness
     (:class:`Nearness`, zero beyond ``near_m`` [m]); None: the scaled ranges alone"""
