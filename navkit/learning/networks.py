@@ -44,7 +44,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-from navkit.learning.features import CHANNELS, FLAT_SIZE, IMAGE_SIZE
+from navkit.learning.features import CHANNELS, DEFAULT, FLAT_SIZE, IMAGE_SIZE
 
 
 @dataclass(frozen=True)
@@ -264,7 +264,8 @@ class SetEncoder(nn.Module):
         w = spec.set_width
         self.point = nn.Sequential(nn.Linear(6, w), nn.ReLU(inplace=True), nn.Linear(w, w),
                                    nn.ReLU(inplace=True))
-        n, cell = IMAGE_SIZE, 0.25
+        # cell centres of the features' grid (features.pedestrian_cells inverted)
+        n, cell = DEFAULT.grid_cells, DEFAULT.cell_size
         rows, cols = torch.meshgrid(torch.arange(n), torch.arange(n), indexing="ij")
         x = (rows.flatten().float() + 0.5) * cell
         y = n * cell / 2 - (cols.flatten().float() + 0.5) * cell

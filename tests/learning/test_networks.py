@@ -135,7 +135,7 @@ def test_nearness_spreads_the_last_metres_and_is_zero_beyond():
 
 
 def test_the_set_encoder_reads_each_pedestrian_at_its_cell_nearest_first():
-    from navkit.learning.features import pedestrian_grids
+    from navkit.learning.features import FLAT_SIZE, pedestrian_grids
     from navkit.learning.networks import SetEncoder, network_spec
 
     enc = SetEncoder(network_spec("cpu-set"))
@@ -151,7 +151,7 @@ def test_the_set_encoder_reads_each_pedestrian_at_its_cell_nearest_first():
     assert float(pts[0, 3:].abs().sum()) == 0.0
     # the features do not depend on the order of the pedestrians, and an empty grid works
     net = ActorCritic("cpu-set")
-    obs = torch.zeros(2, net.features.backbone.cell_xy.shape[0] * 3 + 2)
+    obs = torch.zeros(2, FLAT_SIZE)
     obs[0, 6400:] = torch.cat([grids.flatten(), torch.zeros(2)])
     perm = pedestrian_grids(pos[::-1], vel[::-1])
     obs[1, 6400:] = torch.cat([torch.from_numpy(perm).flatten(), torch.zeros(2)])
