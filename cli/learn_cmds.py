@@ -17,6 +17,7 @@ import typer
 from navkit.cli.common import guarded, print_rows
 
 DEFAULT_OUT = Path("navkit-train")  # the same default as navkit.learning.pipeline
+TRAIN_NETWORK = "cpu-set"  # the same default as navkit.learning.imitation
 
 train_app = typer.Typer(no_args_is_help=True, help="Train the learned planners (demos, CNN, "
                         "DAgger, PPO for DRL-VO and DRL, PPO from scratch for A1-RD and "
@@ -85,7 +86,7 @@ class _Progress:
 
 _OUT = typer.Option(DEFAULT_OUT, "--out", help="working folder for data, checkpoints, logs")
 _WORKERS = typer.Option(2, "--workers", min=1, help="processes for the trials")
-_NETWORK = typer.Option("cpu", "--network",
+_NETWORK = typer.Option(TRAIN_NETWORK, "--network",
                         help="cpu | cpu-near | cpu-set | compact | paper (paper: a GPU network)")
 
 

@@ -77,6 +77,9 @@ SCAN_HIT_M = 0.45
 #: are never used.
 TRAIN_WORLDS: dict[str, tuple[int, int]] = {"lobby": (5, 55), "office": (5, 35),
                                             "hallway": (5, 35), "open": (5, 30)}
+#: the network the training stages fit unless told otherwise: the set encoder of the
+#: pedestrians (docs/learning.md, "Session 16" and "Session 17")
+TRAIN_NETWORK = "cpu-set"
 TRAIN_SEED = 10_000_000
 SELECT_SEED = 20_000_000
 Progress = Callable[[float, float, str], None]
@@ -452,7 +455,7 @@ def load_state(path: Path) -> Any:
 class FitConfig:
     """Supervised regression of the teacher's normalised actions (MSE)."""
 
-    network: str = "cpu"
+    network: str = TRAIN_NETWORK
     epochs: int = 4
     batch_size: int = 256
     lr: float = 1e-3
@@ -614,7 +617,8 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
 
 
 __all__ = ["FitConfig", "LabellingPlanner", "SCAN_HIT_M", "SELECT_SEED", "STOP_LABEL",
-           "TEACHER", "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_SEED", "TRAIN_WORLDS",
+           "TEACHER", "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_NETWORK", "TRAIN_SEED",
+           "TRAIN_WORLDS",
            "TeacherLabels", "TrialSpec", "append_log", "better", "check_teacher_view",
            "collect", "fit_policy", "label_weights", "labelled_trial", "load_state",
            "no_progress", "pool_map", "protocol_score", "random_goal_sequence",

@@ -35,6 +35,7 @@ from typing import Any
 
 from navkit.learning.a1 import A1_KINDS
 from navkit.learning.imitation import (
+    TRAIN_NETWORK,
     FitConfig,
     append_log,
     better,
@@ -57,7 +58,7 @@ DEFAULT_OUT = Path("navkit-train")
 class ImitationConfig:
     """Sizes of the imitation stages (defaults: what ``navkit train all`` runs)."""
 
-    network: str = "cpu"
+    network: str = TRAIN_NETWORK
     demo_trials: int = 24
     legs_per_trial: int = 10
     cnn_epochs: int = 6
@@ -280,12 +281,12 @@ class PipelineConfig:
 #: and 4 epochs; smaller minibatches for the small network; the KL stop at 0.5 only (at 0.03
 #: it ended every epoch of the first iterations, where the imitation term moves an untrained
 #: policy far); the Gaussian of A1-RC starts at a standard deviation of 0.6 (of the action
-#: range [-1, 1]); a selection every 24 iterations (at 10 Hz about 60,000 steps, as DRL-VO's
-#: 12).
+#: range [-1, 1]); a selection every 60 iterations (at 10 Hz about 150,000 steps, as DRL-VO's
+#: 32), and one at the end.
 A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
                           "batch_size": 256, "bc_coef": 1.0, "bc_final": 0.01,
                           "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5,
-                          "target_kl": 0.5, "select_every": 24}
+                          "target_kl": 0.5, "select_every": 60}
 
 
 def stage_a1(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress,

@@ -101,8 +101,11 @@ class PPOConfig:
     teacher_view: str = "mht"
     """what the teacher of the imitation term reads: ``mht`` (the learner's Observation) or
     ``ground-truth`` (the true pedestrians; :class:`~navkit.learning.imitation.TeacherLabels`)"""
-    select_every: int = 12
-    """iterations between selections (about 60,000 environment steps)"""
+    select_every: int = 32
+    """iterations between selections (about 150,000 environment steps: with the start's
+    score and the last iteration's, three selections in a run of 300,000 steps; the 12 of
+    sessions 14-16 spent 4 min each on selections none of which resolved from the start's
+    score, docs/learning.md, "Session 17")"""
     select_trials: int = 12
     """protocol trials of 25 lobby legs a selection scores (300 legs: 195-260 s of the two
     cores, measured in sessions 14 and 15)"""

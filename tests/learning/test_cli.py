@@ -17,6 +17,16 @@ def test_train_help_lists_the_stages():
         assert stage in res.output
 
 
+def test_train_defaults_are_the_pipelines():
+    """The CLI restates two defaults so that its help imports no torch; they must agree."""
+    from navkit.cli import learn_cmds
+    from navkit.learning.imitation import TRAIN_NETWORK
+    from navkit.learning.pipeline import DEFAULT_OUT, ImitationConfig
+
+    assert learn_cmds.DEFAULT_OUT == DEFAULT_OUT
+    assert learn_cmds.TRAIN_NETWORK == TRAIN_NETWORK == ImitationConfig().network
+
+
 def test_bench_learned_is_under_bench():
     res = CliRunner().invoke(app, ["bench", "--help"])
     assert res.exit_code == 0 and "learned" in res.output

@@ -54,8 +54,9 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     from navkit.learning.pipeline import stage_dagger
 
     (out / "dagger" / "summary.json").unlink()
-    other = replace(_tiny().imitation, network="cpu-set")
-    assert stage_dagger(out, other)["config"]["network"] == cnn["config"]["network"] == "cpu"
+    other = replace(_tiny().imitation, network="cpu")
+    assert stage_dagger(out, other)["config"]["network"] == cnn["config"]["network"] \
+        == "cpu-set"
     log = [json.loads(line) for line in (out / "drlvo" / "log.jsonl").read_text().splitlines()]
     its = [r for r in log if r["event"] == "iteration"]
     assert its and its[0]["actor_trained"] is False  # the critic is warmed up first
@@ -67,14 +68,14 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert (out / "drlvo" / "best.pt").read_bytes() == before
     dest = tmp_path / "weights"
     shipped = ship(out, ("cnn", "drlvo"), dest=dest)
-    assert [p.name for p in shipped] == ["cnn-cpu.pt", "drlvo-cpu.pt"]
+    assert [p.name for p in shipped] == ["cnn-cpu-set.pt", "drlvo-cpu-set.pt"]
     manifest = read_manifest(dest)["files"]
-    entry = manifest["drlvo-cpu.pt"]
+    entry = manifest["drlvo-cpu-set.pt"]
     assert entry["command"] == "navkit train all (test)"
     assert entry["machine"]["cores"] >= 1 and entry["steps"]["ppo_env_steps_total"] >= 200
     assert entry["init"]["dagger_rounds"][0]["round"] == 1
-    model, _, info = load_policy(dest / "drlvo-cpu.pt", kind="drlvo")
-    assert info["network"] == "cpu"
+    model, _, info = load_policy(dest / "drlvo-cpu-set.pt", kind="drlvo")
+    assert info["network"] == "cpu-set"
 
 
 def test_training_trials_depend_on_their_index_only():
