@@ -109,10 +109,17 @@ _CROSSINGS = typer.Option(0.0, "--crossings", min=0.0, max=1.0,
                                "teacher (0: none)")
 
 
+_STOP_WEIGHT = typer.Option(None, "--stop-weight", min=1.0,
+                            help="weight of a stop label in the fits' loss (1: plain MSE; "
+                                 "default: the pipeline's, 3); the DAgger rounds use the cnn "
+                                 "stage's")
+
+
 def _imitation(workers: int, **overrides: Any) -> Any:
     from navkit.learning.pipeline import ImitationConfig
 
-    return ImitationConfig(workers=workers, **overrides)
+    return ImitationConfig(workers=workers,
+                           **{k: v for k, v in overrides.items() if v is not None})
 
 
 def _stage(fn: Any) -> dict[str, Any]:
@@ -142,12 +149,14 @@ def train_demos(out: Path = _OUT, trials: int = typer.Option(24, "--trials", min
 
 @train_app.command("cnn")
 def train_cnn_cmd(out: Path = _OUT, epochs: int = typer.Option(6, "--epochs", min=1),
-                  network: str = _NETWORK, workers: int = _WORKERS) -> None:
+                  network: str = _NETWORK, stop_weight: float | None = _STOP_WEIGHT,
+                  workers: int = _WORKERS) -> None:
     """The supervised CNN on the demonstrations in --out."""
     from navkit.learning.pipeline import stage_cnn
 
     res = _stage(lambda p: stage_cnn(out, _imitation(workers, cnn_epochs=epochs,
-                                                     network=network), p))
+                                                     network=network,
+                                                     stop_weight=stop_weight), p))
     typer.echo(_best_line("cnn", res, out))
 
 
@@ -268,6 +277,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
               crowd_rounds: int = _CROWD_ROUNDS,
               teacher_view: str = _TEACHER_VIEW,
               crossings: float = _CROSSINGS,
+              stop_weight: float | None = _STOP_WEIGHT,
               steps: int = _STEPS,
               a1_steps: int = typer.Option(300_000, "--a1-steps", min=1,
                                            help="PPO environment steps of each A1 stage"),
@@ -281,7 +291,8 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
                                               dagger_rounds=dagger_rounds,
                                               dagger_crowd_rounds=crowd_rounds,
                                               teacher_view=teacher_view,
-                                              crossings=crossings, network=network),
+                                              crossings=crossings, network=network,
+                                              stop_weight=stop_weight),
                          ppo={"total_steps": steps}, a1_ppo={"total_steps": a1_steps})
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))

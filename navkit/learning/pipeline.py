@@ -81,6 +81,9 @@ class ImitationConfig:
     """synthetic samples per decision in the demonstrations and DAgger rounds: the
     decision's Observation with a pedestrian on a collision course added, labelled by the
     teacher (:mod:`navkit.learning.augment`); 0: none"""
+    stop_weight: float = 3.0
+    """weight of a stop label in the fits' loss (:func:`~navkit.learning.imitation.weighted_mse`;
+    1: the plain MSE); the DAgger rounds refit with the cnn stage's"""
     select_trials: int = 12
     """selection trials at lobby 35, also of the PPO stages (300 legs: a paired difference of
     two near-identical policies has a 95 % interval of about +-0.055 there, +-0.10 on the
@@ -146,7 +149,8 @@ def stage_cnn(out: Path, cfg: ImitationConfig, progress: Progress = no_progress)
     if done:
         return done
     stage.mkdir(parents=True, exist_ok=True)
-    fit = FitConfig(network=cfg.network, epochs=cfg.cnn_epochs, seed=cfg.seed)
+    fit = FitConfig(network=cfg.network, epochs=cfg.cnn_epochs, seed=cfg.seed,
+                    stop_weight=cfg.stop_weight)
     state = fit_policy(stage, shard_files(out / "demos"), fit, "cnn", threads=cfg.threads,
                        progress=progress, desc="cnn (batches)")
     scores_path = stage / "scores.json"
@@ -194,8 +198,10 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         shutil.copyfile(out / "cnn" / "best.pt", stage / "best.pt")
     files = shard_files(out / "demos")
     first = cfg.demo_trials
-    # the rounds refit the cnn stage's network, whatever this call's cfg.network says
-    network = (_summary(out / "cnn") or {}).get("config", {}).get("network", cfg.network)
+    # the rounds refit the cnn stage's network with its loss, whatever this call's cfg says
+    cnn_fit = (_summary(out / "cnn") or {}).get("config", {})
+    network = cnn_fit.get("network", cfg.network)
+    stop_weight = cnn_fit.get("stop_weight", cfg.stop_weight)
     for r in range(1, cfg.dagger_rounds + cfg.dagger_crowd_rounds + 1):
         rdir = stage / f"round-{r}"
         crowd = {"lobby": cfg.dagger_crowd} if r > cfg.dagger_rounds else None
@@ -214,7 +220,8 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
                        f"dagger round {r} (trials)", worker=_labeller(cfg))
         files += shard_files(rdir / "data")
         fit = FitConfig(network=network, epochs=cfg.dagger_epochs, lr=cfg.dagger_lr,
-                        lr_final=cfg.dagger_lr * 0.1, seed=cfg.seed + r)
+                        lr_final=cfg.dagger_lr * 0.1, seed=cfg.seed + r,
+                        stop_weight=stop_weight)
         fitted = fit_policy(rdir / "fit", files, fit, "cnn", init=learner,
                             threads=cfg.threads, progress=progress,
                             desc=f"dagger round {r} fit (batches)")
@@ -234,7 +241,9 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         state["wall_s"] = rec["wall_s"]
         state_path.write_text(json.dumps(state, indent=1))
         append_log(stage / "log.jsonl", {"event": "round", **rec})
-    return _write_summary(stage, {"stage": "dagger", "config": asdict(cfg) | {"network": network},
+    return _write_summary(stage, {"stage": "dagger",
+                                  "config": asdict(cfg) | {"network": network,
+                                                           "stop_weight": stop_weight},
                                   "rounds": state["rounds"], "best": state["best"],
                                   "wall_s": state["wall_s"]})
 

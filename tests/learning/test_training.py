@@ -47,16 +47,17 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert all(s["world"] == "lobby" and lo <= s["peds"] <= hi
                for s in crowd["shards"].values())  # the crowd round: the lobby, 25-55
     assert crowd["teacher_legs"] == 0  # the learner drives every leg
-    # the rounds refit the cnn stage's network, and the summary says so, whatever the
-    # network of the call that (re)writes it
+    # the rounds refit the cnn stage's network with its loss, and the summary says so,
+    # whatever the call that (re)writes it says
     from dataclasses import replace
 
     from navkit.learning.pipeline import stage_dagger
 
     (out / "dagger" / "summary.json").unlink()
-    other = replace(_tiny().imitation, network="cpu")
-    assert stage_dagger(out, other)["config"]["network"] == cnn["config"]["network"] \
-        == "cpu-set"
+    other = replace(_tiny().imitation, network="cpu", stop_weight=1.0)
+    redone = stage_dagger(out, other)["config"]
+    assert redone["network"] == cnn["config"]["network"] == "cpu-set"
+    assert redone["stop_weight"] == cnn["config"]["stop_weight"] == 3.0
     log = [json.loads(line) for line in (out / "drlvo" / "log.jsonl").read_text().splitlines()]
     its = [r for r in log if r["event"] == "iteration"]
     assert its and its[0]["actor_trained"] is False  # the critic is warmed up first
