@@ -111,7 +111,7 @@ _CROSSINGS = typer.Option(0.0, "--crossings", min=0.0, max=1.0,
 
 _STOP_WEIGHT = typer.Option(None, "--stop-weight", min=1.0,
                             help="weight of a stop label in the fits' loss (1: plain MSE; "
-                                 "default: the pipeline's, 3); the DAgger rounds use the cnn "
+                                 "default: the pipeline's, 1); the DAgger rounds use the cnn "
                                  "stage's")
 
 

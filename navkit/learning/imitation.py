@@ -464,10 +464,11 @@ class FitConfig:
     weight_decay: float = 1e-4
     val_share: float = 0.05
     seed: int = 0
-    stop_weight: float = 3.0
+    stop_weight: float = 1.0
     """weight of a sample whose label stops the robot (normalised speed below
     ``STOP_LABEL``, i.e. under 0.125 m/s) against 1 for every other sample; 1 is the plain
-    MSE (docs/learning.md, "The brake-weighted imitation loss")"""
+    MSE, 3 the default of sessions 5-16 (docs/learning.md, "The brake-weighted imitation
+    loss")"""
 
 
 #: Normalised speed labels below this (a0 = -0.5, v < 0.125 m/s at v_scale 0.5) are "stop".

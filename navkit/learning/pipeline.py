@@ -81,9 +81,9 @@ class ImitationConfig:
     """synthetic samples per decision in the demonstrations and DAgger rounds: the
     decision's Observation with a pedestrian on a collision course added, labelled by the
     teacher (:mod:`navkit.learning.augment`); 0: none"""
-    stop_weight: float = 3.0
+    stop_weight: float = 1.0
     """weight of a stop label in the fits' loss (:func:`~navkit.learning.imitation.weighted_mse`;
-    1: the plain MSE); the DAgger rounds refit with the cnn stage's"""
+    1: the plain MSE; 3 in sessions 5-16); the DAgger rounds refit with the cnn stage's"""
     select_trials: int = 12
     """selection trials at lobby 35, also of the PPO stages (300 legs: a paired difference of
     two near-identical policies has a 95 % interval of about +-0.055 there, +-0.10 on the

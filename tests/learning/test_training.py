@@ -54,10 +54,10 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     from navkit.learning.pipeline import stage_dagger
 
     (out / "dagger" / "summary.json").unlink()
-    other = replace(_tiny().imitation, network="cpu", stop_weight=1.0)
+    other = replace(_tiny().imitation, network="cpu", stop_weight=3.0)
     redone = stage_dagger(out, other)["config"]
     assert redone["network"] == cnn["config"]["network"] == "cpu-set"
-    assert redone["stop_weight"] == cnn["config"]["stop_weight"] == 3.0
+    assert redone["stop_weight"] == cnn["config"]["stop_weight"] == 1.0
     log = [json.loads(line) for line in (out / "drlvo" / "log.jsonl").read_text().splitlines()]
     its = [r for r in log if r["event"] == "iteration"]
     assert its and its[0]["actor_trained"] is False  # the critic is warmed up first
