@@ -609,12 +609,18 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
 
 
 def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
-    """Whether score ``a`` beats ``b`` (success, then fewer static collisions)."""
+    """Whether score ``a`` beats ``b``: higher success, then fewer static collisions, then a
+    higher mean speed (the protocol's secondary metric; scores on the same 300 legs tie in
+    success often, and a tie kept the earlier candidate before session 17)."""
     if b is None:
         return a is not None
     if a is None:
         return False
-    return (a["success"], -a["collision_static"]) > (b["success"], -b["collision_static"])
+
+    def key(s: dict[str, Any]) -> tuple[float, float, float]:
+        return s["success"], -s["collision_static"], s.get("speed_mps") or 0.0
+
+    return key(a) > key(b)
 
 
 __all__ = ["FitConfig", "LabellingPlanner", "SCAN_HIT_M", "SELECT_SEED", "STOP_LABEL",

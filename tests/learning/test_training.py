@@ -79,6 +79,20 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert info["network"] == "cpu-set"
 
 
+def test_selection_prefers_success_then_no_walls_then_speed():
+    from navkit.learning.imitation import better
+
+    def score(success, static=0.0, speed=0.38):
+        return {"success": success, "collision_static": static, "speed_mps": speed}
+
+    assert better(score(0.80), None) and not better(None, score(0.80))
+    assert better(score(0.81, speed=0.30), score(0.80, speed=0.45))
+    assert better(score(0.80, static=0.0, speed=0.30), score(0.80, static=0.01, speed=0.45))
+    assert better(score(0.80, speed=0.39), score(0.80, speed=0.38))
+    assert not better(score(0.80), score(0.80))  # an exact tie keeps the incumbent
+    assert better(score(0.80, speed=0.38), score(0.80, speed=None))
+
+
 def test_training_trials_depend_on_their_index_only():
     from navkit.learning.imitation import TRAIN_WORLDS, training_trials
 
