@@ -208,8 +208,10 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
     """Every stage (each resumable); ``out/best.pt`` is the kept file and ``out/summary.json``
     records the rounds, their selection scores and what was kept."""
     from navkit.learning.pipeline import machine_info
+    from navkit.learning.weight_files import load_policy
 
     cfg = cfg or BarnTrainingConfig()
+    network = load_policy(init, check_manifest=False)[2]["network"]  # the fits refit init's
     out.mkdir(parents=True, exist_ok=True)
     state_path = out / "state.json"
     state: dict[str, Any] = (json.loads(state_path.read_text()) if state_path.exists() else
@@ -252,8 +254,8 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
                     tasks_per_worker=TASKS_PER_WORKER)
     state["demos"] = {k: demos.get(k) for k in ("samples", "wall_s", "teacher_success")}
     files = teacher_successes(out / "demos")
-    fit = FitConfig(epochs=cfg.fit_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1, seed=cfg.seed,
-                    stop_weight=cfg.stop_weight)
+    fit = FitConfig(network=network, epochs=cfg.fit_epochs, lr=cfg.lr,
+                    lr_final=cfg.lr * 0.1, seed=cfg.seed, stop_weight=cfg.stop_weight)
     fit_policy(out / "fit", files, fit, "drlvo", init=init, threads=cfg.threads,
                progress=progress, desc="barn fit (batches)", features=BARN_FEATURES)
     keep("fit", out / "fit" / f"epoch-{cfg.fit_epochs}.pt")
@@ -268,8 +270,8 @@ def train_barn(out: Path, init: Path, cfg: BarnTrainingConfig | None = None,
                        progress, f"barn dagger round {r} (runs)", worker=label_run,
                        tasks_per_worker=TASKS_PER_WORKER)
         files += teacher_successes(rdir / "data")
-        fit = FitConfig(epochs=cfg.dagger_epochs, lr=cfg.lr, lr_final=cfg.lr * 0.1,
-                        seed=cfg.seed + r, stop_weight=cfg.stop_weight)
+        fit = FitConfig(network=network, epochs=cfg.dagger_epochs, lr=cfg.lr,
+                        lr_final=cfg.lr * 0.1, seed=cfg.seed + r, stop_weight=cfg.stop_weight)
         fitted = fit_policy(rdir / "fit", files, fit, "drlvo", init=learner,
                             threads=cfg.threads, progress=progress,
                             desc=f"barn dagger round {r} fit (batches)",
