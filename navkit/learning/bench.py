@@ -244,7 +244,8 @@ def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
         t = time.perf_counter()
         state = fit_policy(root / "fit", files, fit, "cnn", threads=1)
         wall = time.perf_counter() - t
-        rows.append({"stage": "imitation fit (one thread, batch 256)", "workers": 1,
+        rows.append({"stage": f"imitation fit ({fit.network}, one thread, batch 256)",
+                     "workers": 1,
                      "env_steps": None, "env_steps_per_s": None,
                      "update_ms_per_sample": round(1e3 * wall / state["samples"], 3),
                      "target_env_steps_per_s": None, "meets_target": None})
