@@ -81,7 +81,7 @@ class ImitationConfig:
     """synthetic samples per decision in the demonstrations and DAgger rounds: the
     decision's Observation with a pedestrian on a collision course added, labelled by the
     teacher (:mod:`navkit.learning.augment`); 0: none"""
-    stop_weight: float = 1.0
+    stop_weight: float = FitConfig.stop_weight
     """weight of a stop label in the fits' loss (:func:`~navkit.learning.imitation.weighted_mse`;
     1: the plain MSE; 3 in sessions 5-16); the DAgger rounds refit with the cnn stage's"""
     select_trials: int = 12
