@@ -337,14 +337,21 @@ def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no
 def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = no_progress,
             do_ship: bool = True, command: str = "") -> dict[str, Any]:
     """Every stage in order (each skipped when its summary exists), then shipping;
-    ``pipeline.json`` records the command, the machine and each stage's wall time."""
+    ``pipeline.json`` records the command, the machine and each stage's wall time, and each
+    sitting's start (UTC), command, commit and machine."""
     cfg = cfg or PipelineConfig()
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "pipeline.json"
+    machine = machine_info()
     record = json.loads(record_path.read_text()) if record_path.exists() else {
-        "command": command, "config": asdict(cfg), "machine": machine_info(), "sittings": 0,
+        "command": command, "config": asdict(cfg), "machine": machine, "sittings": 0,
         "stages": {}}
     record["sittings"] += 1
+    # a run may span sittings on other commits or machines: each one is recorded
+    record.setdefault("sitting_log", []).append(
+        {"sitting": record["sittings"], "started": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                                                  time.gmtime()),
+         "command": command, **machine})
     record_path.write_text(json.dumps(record, indent=1))
     stages: list[tuple[str, Callable[[], dict[str, Any]]]] = [
         ("demos", lambda: stage_demos(out, cfg.imitation, progress)),
@@ -394,6 +401,7 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a
                  "features": info["features"],
                  "command": record.get("command") or summary.get("command"),
                  "machine": record.get("machine") or summary.get("machine"),
+                 "sittings": record.get("sitting_log"),
                  "pipeline_wall_s": record.get("wall_s"),
                  "wall_s": summary.get("wall_s"), "training": summary.get("config"),
                  "selected_by": summary.get("best")}

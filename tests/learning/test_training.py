@@ -66,6 +66,9 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     before = (out / "drlvo" / "best.pt").read_bytes()
     again = run_all(out, _tiny(), do_ship=False)
     assert again["sittings"] == 2
+    assert [s["sitting"] for s in again["sitting_log"]] == [1, 2]
+    assert again["sitting_log"][0]["command"] == "navkit train all (test)"
+    assert "commit" in again["sitting_log"][1] and again["sitting_log"][1]["started"]
     assert (out / "drlvo" / "best.pt").read_bytes() == before
     dest = tmp_path / "weights"
     shipped = ship(out, ("cnn", "drlvo"), dest=dest)
@@ -75,6 +78,7 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert entry["command"] == "navkit train all (test)"
     assert entry["machine"]["cores"] >= 1 and entry["steps"]["ppo_env_steps_total"] >= 200
     assert entry["init"]["dagger_rounds"][0]["round"] == 1
+    assert len(entry["sittings"]) == 2
     model, _, info = load_policy(dest / "drlvo-cpu-set.pt", kind="drlvo")
     assert info["network"] == "cpu-set"
 
