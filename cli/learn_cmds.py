@@ -233,21 +233,21 @@ def train_a1_rc(out: Path = _OUT, steps: int = _A1_STEPS, workers: int = _WORKER
 def train_barn_cmd(out: Path = typer.Option(Path("navkit-train-barn"), "--out",
                                             help="working folder for data, checkpoints, logs"),
                    init: Path | None = typer.Option(None, "--init", help="weight file to start "
-                                                    "from; default: the shipped drlvo-cpu.pt"),
+                                                    "from; default: the shipped drlvo-cpu-set.pt"),
                    rounds: int = typer.Option(2, "--rounds", min=0, help="DAgger rounds"),
                    epochs: int = typer.Option(2, "--epochs", min=1,
                                               help="epochs of the fit on the demonstrations"),
                    workers: int = _WORKERS,
                    do_ship: bool = typer.Option(False, "--ship/--no-ship", help="copy the kept "
-                                                "file into the package as drlvo-barn-cpu.pt")
+                                                "file into the package as drlvo-barn-<network>.pt")
                    ) -> None:
     """Teach drlvo, deployed as in BARN (barn=true), in BARN's training worlds with a dwa
     teacher (demos, fit, DAgger rounds; resumable); see docs/barn.md."""
     from navkit.learning.barn_training import BarnTrainingConfig, ship_barn, train_barn
-    from navkit.learning.weight_files import default_weights
+    from navkit.learning.weight_files import DEFAULT_NETWORK, default_weights
 
     cfg = BarnTrainingConfig(fit_epochs=epochs, dagger_rounds=rounds, workers=workers)
-    start = init or default_weights("drlvo", "cpu")
+    start = init or default_weights("drlvo", DEFAULT_NETWORK)
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: train_barn(out, start, cfg, p, command=command))
     best = res["best"]

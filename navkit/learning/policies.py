@@ -61,6 +61,7 @@ from navkit.learning.weight_files import (
     default_weights,
     load_policy,
     sha256_file,
+    shipped_networks,
 )
 from navkit.planners import Command, CommandDebug, Observation, Planner, PlannerParams
 from navkit.robot import RobotSpec
@@ -70,8 +71,8 @@ class LearnedParams(PlannerParams):
     """Parameters shared by the learned planners."""
 
     network: Literal["cpu", "cpu-near", "cpu-set", "compact", "paper"] | None = Field(
-        None, description="network variant [-]; None: the weights file's, or 'cpu' for the "
-        "shipped file. 'cpu' (the CPU-shaped encoder of the "
+        None, description="network variant [-]; None: the weights file's, or 'cpu-set' for "
+        "the shipped file. 'cpu' (the CPU-shaped encoder of the "
         "same observation), 'cpu-near' (the same, its lidar convolution also reading each "
         "range's nearness), 'cpu-set' (the pedestrian grids read as a set of points), "
         "'compact' (the original's topology, narrowed) or 'paper' (the "
@@ -182,7 +183,8 @@ class _LearnedPlanner(_WeightsPlanner):
         if not p.weights and not path.exists():
             raise WeightsError(
                 f"weights file {path} not found: navkit ships {self.kind!r} weights for the "
-                f"'cpu' and 'compact' networks only; train the {p.network!r} one with "
+                f"networks {', '.join(map(repr, shipped_networks(self.kind)))} only; train "
+                f"the {p.network!r} one with "
                 f"`navkit train all --network {p.network}` and pass -P weights=FILE")
         key = (str(path.resolve()), p.network, str(path.stat().st_mtime_ns)
                if path.exists() else "", f"{p.fuse}-{p.precision}")

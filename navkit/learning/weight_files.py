@@ -29,7 +29,7 @@ from navkit.learning.features import FeatureConfig
 
 FORMAT = "navkit.learning/1"
 #: the network of the shipped default weights
-DEFAULT_NETWORK = "cpu"
+DEFAULT_NETWORK = "cpu-set"
 MANIFEST = "manifest.json"
 KINDS = ("drlvo", "drl", "cnn", "a1-rd", "a1-rc")
 
@@ -70,6 +70,12 @@ def write_manifest_entry(path: Path | str, entry: dict[str, Any]) -> None:
 
 def default_weights(kind: str, network: str) -> Path:
     return WEIGHTS_DIR / f"{kind}-{network}.pt"
+
+
+def shipped_networks(kind: str) -> list[str]:
+    """The networks navkit ships a ``kind`` weight file for (``<kind>-<network>.pt``)."""
+    names = {p.stem[len(kind) + 1:] for p in WEIGHTS_DIR.glob(f"{kind}-*.pt")}
+    return sorted(n for n in names if not n.startswith("barn-"))
 
 
 def save_policy(model: Any, path: Path | str, kind: str, features: FeatureConfig,

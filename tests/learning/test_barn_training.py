@@ -94,25 +94,28 @@ def test_barn_true_reads_the_barn_trained_file_where_one_is_shipped(tmp_path, mo
 
     shipped = tmp_path / "weights"
     shipped.mkdir()
+    net = weight_files.DEFAULT_NETWORK
     for kind in ("drlvo", "drl"):
-        shutil.copyfile(weights_file(kind, "cpu"), shipped / f"{kind}-cpu.pt")
-    shutil.copyfile(weights_file("drlvo", "cpu", seed=1, name="b.pt"),
-                    shipped / "drlvo-barn-cpu.pt")
+        shutil.copyfile(weights_file(kind, net), shipped / f"{kind}-{net}.pt")
+    shutil.copyfile(weights_file("drlvo", net, seed=1, name="b.pt"),
+                    shipped / f"drlvo-barn-{net}.pt")
     monkeypatch.setattr(weight_files, "WEIGHTS_DIR", shipped)
-    assert DRLVOPlanner(barn=True)._weights_path().name == "drlvo-barn-cpu.pt"
-    assert DRLVOPlanner(barn=True, barn_policy="crowd")._weights_path().name == "drlvo-cpu.pt"
-    assert DRLVOPlanner()._weights_path().name == "drlvo-cpu.pt"  # crowds: the crowd file
-    assert DRLPlanner(barn=True)._weights_path().name == "drl-cpu.pt"  # none shipped for drl
+    assert DRLVOPlanner(barn=True)._weights_path().name == f"drlvo-barn-{net}.pt"
+    assert DRLVOPlanner(barn=True, barn_policy="crowd")._weights_path().name == \
+        f"drlvo-{net}.pt"
+    assert DRLVOPlanner()._weights_path().name == f"drlvo-{net}.pt"  # crowds: the crowd file
+    assert DRLPlanner(barn=True)._weights_path().name == f"drl-{net}.pt"  # none shipped for drl
+    assert weight_files.shipped_networks("drlvo") == [net]  # the BARN file is not a network
 
 
 @pytest.mark.slow
 def test_a_tiny_run_of_every_stage_keeps_its_best_and_resumes(tmp_path):
-    from navkit.learning.weight_files import default_weights, load_policy
+    from navkit.learning.weight_files import DEFAULT_NETWORK, default_weights, load_policy
 
     cfg = BarnTrainingConfig(fit_epochs=1, dagger_rounds=1, dagger_epochs=1, select_runs=1,
                              train_worlds=2, select_worlds=1, workers=1, threads=1)
     out = tmp_path / "barn"
-    res = train_barn(out, default_weights("drlvo", "cpu"), cfg)
+    res = train_barn(out, default_weights("drlvo", DEFAULT_NETWORK), cfg)
     assert set(res["scores"]) == {"init", "fit", "round-1"}
     assert res["demos"]["samples"] > 0 and res["rounds"][0]["samples_total"] > \
         res["demos"]["samples"]
@@ -121,5 +124,5 @@ def test_a_tiny_run_of_every_stage_keeps_its_best_and_resumes(tmp_path):
     assert (out / "best.pt").is_file()
     _, feats, info = load_policy(out / "round-1" / "fit" / "epoch-1.pt", check_manifest=False)
     assert info["kind"] == "drlvo" and feats == BARN_FEATURES
-    again = train_barn(out, default_weights("drlvo", "cpu"), cfg)  # everything is stored
+    again = train_barn(out, default_weights("drlvo", DEFAULT_NETWORK), cfg)  # everything is stored
     assert again["best"] == best and again["rounds"] == res["rounds"]
