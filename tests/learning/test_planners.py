@@ -91,8 +91,8 @@ def test_goal_stop(weights_file, observation):
 def test_paper_network_needs_its_own_weights(weights_file):
     """The weights are verified when the planner is constructed, before any decision."""
     if not default_weights("drlvo", "paper").exists():
-        with pytest.raises(WeightsError, match="ships 'drlvo' weights for the 'cpu' and "
-                                               "'compact' networks only"):
+        with pytest.raises(WeightsError, match="ships 'drlvo' weights for the networks "
+                                               "'compact', 'cpu', 'cpu-set' only"):
             DRLVOPlanner(network="paper")
     compact = weights_file("drlvo", "compact")
     with pytest.raises(WeightsError, match="holds a 'compact' network, but the 'paper'"):
