@@ -322,7 +322,8 @@ def bench_learned(fmt: str = typer.Option("table", "--format", help="table | jso
 
 
 def bench_train_cmd(fmt: str = typer.Option("table", "--format", help="table | json | csv"),
-                    legs: int = typer.Option(3, "--legs", min=1, help="legs per trial"),
+                    legs: int | None = typer.Option(
+                        None, "--legs", min=1, help="legs per trial (default: the pipeline's)"),
                     workers: int = typer.Option(2, "--workers", min=1)) -> None:
     """Throughput of the training stages: DAgger collection, imitation fit, PPO iterations
     (environment steps/s with updates, update ms per sample)."""

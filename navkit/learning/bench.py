@@ -26,6 +26,7 @@ such products fit in one forward pass; lower is better).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from typing import Any
@@ -214,20 +215,26 @@ __all__ = ["bench_a1_decision", "bench_env", "bench_inference", "bench_learned",
            "bench_planner_decision", "bench_train"]
 
 
-def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
+def bench_train(legs: int | None = None, workers: int = 2) -> list[dict[str, Any]]:
     """Rows of ``navkit bench train``: throughput of each training stage, measured on short
-    real runs in a temporary folder (the shipped drlvo weights as the learner)."""
+    real runs in a temporary folder (the shipped drlvo weights as the learner). The PPO rows
+    run the configuration of ``navkit train all``'s stages
+    (:func:`~navkit.learning.pipeline.ppo_config`: its trials per iteration, legs per trial,
+    epochs, minibatches and torch threads) for two iterations, the second reported;
+    ``legs`` (default: the pipeline's legs per trial) shortens them."""
     import tempfile
     from pathlib import Path
 
     from navkit.learning.a1 import A1_KINDS
     from navkit.learning.imitation import FitConfig, collect, fit_policy, shard_files
     from navkit.learning.imitation import training_trials as trials
-    from navkit.learning.pipeline import A1_PPO
+    from navkit.learning.pipeline import ImitationConfig, PipelineConfig, ppo_config
     from navkit.learning.policies import DRLVOPlanner
     from navkit.learning.ppo import PPOConfig, train_ppo
 
     weights = DRLVOPlanner()._weights_path()
+    pipeline = PipelineConfig(imitation=ImitationConfig(workers=workers))
+    legs = legs or PPOConfig.legs_per_trial
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -249,20 +256,22 @@ def bench_train(legs: int = 3, workers: int = 2) -> list[dict[str, Any]]:
                      "env_steps": None, "env_steps_per_s": None,
                      "update_ms_per_sample": round(1e3 * wall / state["samples"], 3),
                      "target_env_steps_per_s": None, "meets_target": None})
-        cfg = PPOConfig(total_steps=2 * workers * legs * 200, legs_per_trial=legs,
-                        trials_per_iter=workers, workers=workers, select_every=10**6,
-                        critic_warmup_iters=0, select_trials=1, select_goals=1)
-        train_ppo(root, "drlvo", weights, cfg, init_score={"success": 0.0,
-                                                           "collision_static": 1.0})
-        rows.append(_ppo_row(root / "drlvo", "ppo iteration (rollout + update)", workers))
-        for kind in A1_KINDS:
-            a1 = PPOConfig(**{**A1_PPO, "total_steps": cfg.total_steps,
-                              "legs_per_trial": legs, "trials_per_iter": workers,
-                              "workers": workers, "select_every": 10**6, "select_trials": 1,
-                              "select_goals": 1})
-            train_ppo(root, kind, None, a1)
-            rows.append(_ppo_row(root / kind, f"{kind} ppo iteration (rollout at 10 Hz + "
-                                 "update, from scratch)", workers))
+        short = {"legs_per_trial": legs, "select_every": 10**6, "critic_warmup_iters": 0,
+                 "select_trials": 1, "select_goals": 1}
+        for kind in ("drlvo",) + A1_KINDS:
+            cfg = dataclasses.replace(ppo_config(kind, pipeline), **short)
+            # two iterations: the first also pays for starting the worker pool
+            cfg.total_steps = 2 * cfg.trials_per_iter * legs * (100 if kind in A1_KINDS
+                                                                else 200)
+            if kind in A1_KINDS:
+                train_ppo(root, kind, None, cfg)
+                name = f"{kind} ppo iteration (rollout at 10 Hz + update, from scratch)"
+            else:
+                train_ppo(root, kind, weights, cfg, init_score={"success": 0.0,
+                                                                "collision_static": 1.0})
+                name = "ppo iteration (rollout + update)"
+            rows.append(_ppo_row(root / kind, f"{name}, {cfg.trials_per_iter} x {legs} "
+                                 f"legs, {cfg.threads} update threads", workers))
     return rows
 
 

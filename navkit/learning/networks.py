@@ -41,6 +41,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -270,14 +271,23 @@ class SetEncoder(nn.Module):
         x = (rows.flatten().float() + 0.5) * cell
         y = n * cell / 2 - (cols.flatten().float() + 0.5) * cell
         self.register_buffer("cell_xy", torch.stack([x, y], dim=1), persistent=False)
-        self.register_buffer("cell_dist", torch.hypot(x, y), persistent=False)
+        dist = torch.hypot(x, y)
+        self.register_buffer("cell_dist", dist, persistent=False)
+        # each cell's place in the order of distance, equal distances by cell index: the
+        # points a grid gives are then one set, on every path below
+        rank = torch.empty_like(dist)
+        rank[torch.argsort(dist, stable=True)] = torch.arange(dist.numel(), dtype=dist.dtype)
+        self.register_buffer("cell_rank", rank, persistent=False)
         self.out_dim = l2 * (IMAGE_SIZE // 4) + 2 * w
 
     def pedestrian_points(self, grids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(points (B, K, 6), mask (B, K)) of the grids (B, 2, n, n)."""
+        """(points (B, K, 6), mask (B, K)) of the grids (B, 2, n, n): the K occupied cells
+        nearest the robot, nearest first (empty slots zero and masked out)."""
+        if grids.shape[0] == 1 and not torch.is_grad_enabled():
+            return self._decision_points(grids)
         v = grids.flatten(2).transpose(1, 2)  # (B, n*n, 2)
         occupied = v.abs().sum(-1) > 0
-        score = torch.where(occupied, -self.cell_dist, torch.full_like(self.cell_dist, -1e9))
+        score = torch.where(occupied, -self.cell_rank, torch.full_like(self.cell_rank, -1e9))
         top, idx = torch.topk(score, self.points, dim=1)
         mask = top > -1e8
         xy = self.cell_xy[idx]
@@ -286,6 +296,26 @@ class SetEncoder(nn.Module):
         closing = -(xy * vel).sum(-1, keepdim=True) / d
         pts = torch.cat([xy / 10.0, vel, d / 10.0, closing], dim=-1)
         return pts * mask.unsqueeze(-1), mask
+
+    def _decision_points(self, grids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`pedestrian_points` of one grid (1, 2, n, n) at inference, in numpy: the
+        same points (the same float32 arithmetic) in about a tenth of the time, since the
+        batched path's two dozen tensor operations cost more at batch 1 than their work."""
+        v = grids[0].reshape(2, -1).numpy()
+        cells = np.flatnonzero(np.abs(v).sum(0) > 0)
+        rank = self.cell_rank.numpy()
+        cells = cells[np.argsort(rank[cells], kind="stable")[:self.points]]
+        k = len(cells)
+        xy = self.cell_xy.numpy()[cells]
+        vel = v[:, cells].T
+        d = self.cell_dist.numpy()[cells][:, None]
+        closing = -(xy * vel).sum(-1, keepdims=True) / d
+        pts = np.zeros((1, self.points, 6), dtype=np.float32)
+        pts[0, :k] = np.concatenate([xy / np.float32(10.0), vel, d / np.float32(10.0),
+                                     closing], axis=1)
+        mask = np.zeros((1, self.points), dtype=bool)
+        mask[0, :k] = True
+        return torch.from_numpy(pts), torch.from_numpy(mask)
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
         lidar = image[:, 0, :self.lidar_rows, :].contiguous()

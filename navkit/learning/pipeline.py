@@ -298,20 +298,32 @@ A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
                           "target_kl": 0.5, "select_every": 60}
 
 
+def ppo_config(kind: str, cfg: PipelineConfig) -> Any:
+    """The :class:`~navkit.learning.ppo.PPOConfig` of the PPO stage ``kind``: PPOConfig's
+    defaults (the A1 kinds over :data:`A1_PPO`), the selection and workers of the imitation
+    stages, then ``cfg.ppo`` / ``cfg.a1_ppo``. The update keeps PPOConfig's own torch threads
+    (2: it runs while the rollout workers wait), not the imitation fits' (1: they run beside
+    busy workers). ``navkit bench train`` measures this configuration."""
+    from navkit.learning.ppo import PPOConfig
+
+    shared = {"workers": cfg.imitation.workers, "select_trials": cfg.imitation.select_trials,
+              "select_goals": cfg.imitation.select_goals}
+    if kind in A1_KINDS:
+        return PPOConfig(**{**shared, **A1_PPO, **cfg.a1_ppo})
+    return PPOConfig(**{**shared, "teacher_view": cfg.imitation.teacher_view, **cfg.ppo})
+
+
 def stage_a1(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress,
              command: str = "") -> dict[str, Any]:
     """PPO for the A1 baseline ``kind`` (``a1-rd`` or ``a1-rc``) from scratch; its summary
     also records the machine and ``command`` (shipping reads them when the stage ran
     outside ``navkit train all``)."""
-    from navkit.learning.ppo import PPOConfig, train_ppo
+    from navkit.learning.ppo import train_ppo
 
     done = _summary(out / kind)
     if done:
         return done
-    ppo = PPOConfig(**{"workers": cfg.imitation.workers, "threads": cfg.imitation.threads,
-                       "select_trials": cfg.imitation.select_trials,
-                       "select_goals": cfg.imitation.select_goals, **A1_PPO, **cfg.a1_ppo})
-    summary = train_ppo(out, kind, None, ppo, progress)
+    summary = train_ppo(out, kind, None, ppo_config(kind, cfg), progress)
     return _write_summary(out / kind, summary | {"command": command,
                                                  "machine": machine_info()})
 
@@ -319,18 +331,14 @@ def stage_a1(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_
 def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress
               ) -> dict[str, Any]:
     """PPO for ``kind`` from the DAgger policy (its selection score is PPO's step 0)."""
-    from navkit.learning.ppo import PPOConfig, train_ppo
+    from navkit.learning.ppo import train_ppo
 
     done = _summary(out / kind)
     if done:
         return done
     dagger = _summary(out / "dagger")
     assert dagger is not None
-    ppo = PPOConfig(**{"workers": cfg.imitation.workers, "threads": cfg.imitation.threads,
-                       "select_trials": cfg.imitation.select_trials,
-                       "select_goals": cfg.imitation.select_goals,
-                       "teacher_view": cfg.imitation.teacher_view, **cfg.ppo})
-    return train_ppo(out, kind, out / "dagger" / "best.pt", ppo, progress,
+    return train_ppo(out, kind, out / "dagger" / "best.pt", ppo_config(kind, cfg), progress,
                      init_score=dagger["best"])
 
 
@@ -432,5 +440,5 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a
 
 
 __all__ = ["A1_PPO", "DEFAULT_OUT", "ImitationConfig", "PipelineConfig", "machine_info",
-           "run_all", "ship", "stage_a1", "stage_cnn", "stage_dagger", "stage_demos",
+           "ppo_config", "run_all", "ship", "stage_a1", "stage_cnn", "stage_dagger", "stage_demos",
            "stage_ppo"]

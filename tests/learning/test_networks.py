@@ -160,6 +160,30 @@ def test_the_set_encoder_reads_each_pedestrian_at_its_cell_nearest_first():
     assert torch.isfinite(net(torch.zeros(1, obs.shape[1]))).all()
 
 
+@pytest.mark.parametrize("occupied", [0, 1, 23, 24, 25, 60])
+def test_the_set_encoders_decision_path_gives_the_batched_paths_points(occupied):
+    """At batch 1 without gradients (a planner's decision) the points come from numpy; they
+    must be the batched path's, bit for bit, ties in distance included."""
+    from navkit.learning.networks import SetEncoder, network_spec
+
+    enc = SetEncoder(network_spec("cpu-set"))
+    rng = np.random.default_rng(occupied)
+    grids = torch.zeros(1, 2, 80, 80)
+    cells = rng.choice(80 * 40, occupied // 2, replace=False)
+    rows, cols = cells // 40, cells % 40
+    for r, c in zip(rows, cols, strict=True):  # each with its mirror: equal distances
+        grids[0, :, r, c] = torch.from_numpy(rng.standard_normal(2).astype(np.float32))
+        grids[0, :, r, 79 - c] = torch.from_numpy(rng.standard_normal(2).astype(np.float32))
+    if occupied % 2:
+        grids[0, 0, 5, 40] = 0.7  # one velocity component alone makes a cell occupied
+    batched = enc.pedestrian_points(grids.expand(2, -1, -1, -1))
+    with torch.no_grad():
+        single = enc.pedestrian_points(grids)
+    assert torch.equal(single[1], batched[1][:1])
+    assert torch.equal(single[0], batched[0][:1])
+    assert int(single[1].sum()) == min(occupied, enc.points)
+
+
 def test_the_planners_accept_every_network_variant():
     from typing import get_args
 
