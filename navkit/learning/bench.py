@@ -230,11 +230,11 @@ def bench_train(legs: int | None = None, workers: int = 2) -> list[dict[str, Any
     from navkit.learning.imitation import training_trials as trials
     from navkit.learning.pipeline import ImitationConfig, PipelineConfig, ppo_config
     from navkit.learning.policies import DRLVOPlanner
-    from navkit.learning.ppo import PPOConfig, train_ppo
+    from navkit.learning.ppo import train_ppo
 
     weights = DRLVOPlanner()._weights_path()
     pipeline = PipelineConfig(imitation=ImitationConfig(workers=workers))
-    legs = legs or PPOConfig.legs_per_trial
+    legs = legs or ppo_config("drlvo", pipeline).legs_per_trial
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)

@@ -283,7 +283,8 @@ class SetEncoder(nn.Module):
     def pedestrian_points(self, grids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(points (B, K, 6), mask (B, K)) of the grids (B, 2, n, n): the K occupied cells
         nearest the robot, nearest first (empty slots zero and masked out)."""
-        if grids.shape[0] == 1 and not torch.is_grad_enabled():
+        if (grids.shape[0] == 1 and grids.dtype == torch.float32
+                and not torch.is_grad_enabled() and not torch.jit.is_tracing()):
             return self._decision_points(grids)
         v = grids.flatten(2).transpose(1, 2)  # (B, n*n, 2)
         occupied = v.abs().sum(-1) > 0
@@ -298,9 +299,10 @@ class SetEncoder(nn.Module):
         return pts * mask.unsqueeze(-1), mask
 
     def _decision_points(self, grids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`pedestrian_points` of one grid (1, 2, n, n) at inference, in numpy: the
-        same points (the same float32 arithmetic) in about a tenth of the time, since the
-        batched path's two dozen tensor operations cost more at batch 1 than their work."""
+        """:meth:`pedestrian_points` of one float32 grid (1, 2, n, n) at inference, in numpy:
+        the same points (the same float32 arithmetic) in about half the time, since the
+        batched path's two dozen tensor operations cost more at batch 1 than their work (not
+        while tracing: a trace would keep this path's result as a constant)."""
         v = grids[0].reshape(2, -1).numpy()
         cells = np.flatnonzero(np.abs(v).sum(0) > 0)
         rank = self.cell_rank.numpy()

@@ -31,7 +31,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from navkit.learning.a1 import A1_KINDS
 from navkit.learning.imitation import (
@@ -48,6 +48,9 @@ from navkit.learning.imitation import (
     shard_files,
     training_trials,
 )
+
+if TYPE_CHECKING:
+    from navkit.learning.ppo import PPOConfig
 
 Progress = Callable[[float, float, str], None]
 DEFAULT_OUT = Path("navkit-train")
@@ -298,7 +301,7 @@ A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
                           "target_kl": 0.5, "select_every": 60}
 
 
-def ppo_config(kind: str, cfg: PipelineConfig) -> Any:
+def ppo_config(kind: str, cfg: PipelineConfig) -> PPOConfig:
     """The :class:`~navkit.learning.ppo.PPOConfig` of the PPO stage ``kind``: PPOConfig's
     defaults (the A1 kinds over :data:`A1_PPO`), the selection and workers of the imitation
     stages, then ``cfg.ppo`` / ``cfg.a1_ppo``. The update keeps PPOConfig's own torch threads
@@ -440,5 +443,5 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a
 
 
 __all__ = ["A1_PPO", "DEFAULT_OUT", "ImitationConfig", "PipelineConfig", "machine_info",
-           "ppo_config", "run_all", "ship", "stage_a1", "stage_cnn", "stage_dagger", "stage_demos",
-           "stage_ppo"]
+           "ppo_config", "run_all", "ship", "stage_a1", "stage_cnn", "stage_dagger",
+           "stage_demos", "stage_ppo"]

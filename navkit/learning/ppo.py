@@ -113,8 +113,8 @@ class PPOConfig:
     workers: int = 2
     threads: int = 2
     """torch threads of the update, which runs while the rollout workers are idle: on two
-    cores 363-414 environment steps/s over rollout and update against 299-329 with one
-    (docs/learning.md, Benchmarks)"""
+    cores 0.335 ms a sample against 0.459 with one (the ``cpu-set`` network, 3 epochs;
+    docs/learning.md, Benchmarks)"""
     seed: int = 0
     time_budget_s: float | None = None
 

@@ -184,6 +184,23 @@ def test_the_set_encoders_decision_path_gives_the_batched_paths_points(occupied)
     assert int(single[1].sum()) == min(occupied, enc.points)
 
 
+def test_a_traced_set_encoder_still_reads_the_pedestrians():
+    """Tracing (the bfloat16 inference path) runs the batched points, not the numpy ones,
+    which a trace would keep as constants."""
+    import warnings
+
+    from navkit.learning.features import FLAT_SIZE
+
+    net = ActorCritic("cpu-set").eval()
+    a, b = torch.zeros(1, FLAT_SIZE), torch.zeros(1, FLAT_SIZE)
+    b[0, 6400 + 3 * 80 + 40] = 0.8  # one pedestrian's vx, near the robot
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        traced = torch.jit.trace(net, a)
+        assert not torch.allclose(net(a), net(b))
+        assert torch.allclose(traced(b), net(b), atol=1e-6)
+
+
 def test_the_planners_accept_every_network_variant():
     from typing import get_args
 
