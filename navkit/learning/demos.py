@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -112,22 +113,26 @@ class DemoSet:
         is_val = np.array([e in val_eps for e in self.episode.tolist()], dtype=bool)
         return np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
+    def cells(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The occupied pedestrian cells of samples ``idx``: (counts (B,), the sample of each
+        cell (N,), its (row, col) (N, 2) int64, its velocity (N, 2) float32), grouped by
+        sample in the order of ``idx``."""
+        idx = np.asarray(idx, dtype=np.int64)
+        lo, hi = self.ped_offsets[idx], self.ped_offsets[idx + 1]
+        counts = hi - lo
+        total = int(counts.sum())
+        row = np.repeat(np.arange(len(idx)), counts)
+        src = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(total)
+        return counts, row, self.ped_rc[src].astype(np.int64), self.ped_v[src]
+
     def peds(self, idx: np.ndarray) -> np.ndarray:
         """The pedestrian grids (B, 2, n, n) of samples ``idx``, rebuilt from the sparse
         cells."""
         n = self.grid_cells
-        idx = np.asarray(idx, dtype=np.int64)
         out = np.zeros((len(idx), 2, n, n), dtype=np.float32)
-        lo, hi = self.ped_offsets[idx], self.ped_offsets[idx + 1]
-        counts = hi - lo
-        total = int(counts.sum())
-        if total:
-            row = np.repeat(np.arange(len(idx)), counts)
-            src = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(total)
-            rc = self.ped_rc[src].astype(np.int64)
-            v = self.ped_v[src]
-            out[row, 0, rc[:, 0], rc[:, 1]] = v[:, 0]
-            out[row, 1, rc[:, 0], rc[:, 1]] = v[:, 1]
+        _, row, rc, v = self.cells(idx)
+        out[row, 0, rc[:, 0], rc[:, 1]] = v[:, 0]
+        out[row, 1, rc[:, 0], rc[:, 1]] = v[:, 1]
         return out
 
     def batch(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -136,6 +141,24 @@ class DemoSet:
         flat = flat_from_parts(self.lidar[idx].astype(np.float32), self.peds(idx),
                                self.goal[idx])
         return flat, self.action[idx]
+
+    def network_input(self, idx: np.ndarray, points: int | None = None) -> Any:
+        """The network input of samples ``idx`` as tensors: the flat observations, or with
+        ``points`` (the set encoder's K) its :class:`~navkit.learning.networks.SetInput`,
+        computed from the stored cells without the images (the same features, bit for bit,
+        at a fraction of the cost)."""
+        import torch
+
+        if points is None:
+            return torch.from_numpy(self.batch(idx)[0])
+        from navkit.learning.networks import SetInput, set_points
+
+        idx = np.asarray(idx)
+        counts, _, rc, v = self.cells(idx)
+        pts, mask = set_points(counts, rc[:, 0] * self.grid_cells + rc[:, 1], v, points)
+        return SetInput(torch.from_numpy(self.lidar[idx].astype(np.float32)),
+                        torch.from_numpy(pts), torch.from_numpy(mask),
+                        torch.from_numpy(self.goal[idx]))
 
 
 __all__ = ["DemoBuffer", "DemoSet"]

@@ -500,7 +500,7 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
     (state dicts loaded with ``weights_only=True``, the rest as JSON)."""
     import torch
 
-    from navkit.learning.networks import ActorCritic
+    from navkit.learning.networks import ActorCritic, set_encoder_points
     from navkit.learning.weight_files import load_policy, save_policy
 
     torch.set_num_threads(threads)
@@ -512,6 +512,7 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
     train_idx, val_idx = ds.split(cfg.val_share, cfg.seed)
     torch.manual_seed(cfg.seed)
     model = ActorCritic(cfg.network, critic=True)
+    points = set_encoder_points(model)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     done_epochs = len(state["epochs"])
     if done_epochs:
@@ -538,9 +539,9 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
             lr = cfg.lr_final + 0.5 * (cfg.lr - cfg.lr_final) * (1 + math.cos(math.pi * frac))
             for g in opt.param_groups:
                 g["lr"] = lr
-            x, y = ds.batch(perm[b * cfg.batch_size:(b + 1) * cfg.batch_size])
-            loss = weighted_mse(model(torch.from_numpy(x)), torch.from_numpy(y),
-                                cfg.stop_weight)
+            idx = perm[b * cfg.batch_size:(b + 1) * cfg.batch_size]
+            loss = weighted_mse(model(ds.network_input(idx, points)),
+                                torch.from_numpy(ds.action[idx]), cfg.stop_weight)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -550,9 +551,9 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
         with torch.no_grad():
             vl = []
             for k in range(0, len(val_idx), 1024):
-                x, y = ds.batch(val_idx[k:k + 1024])
-                vl.append(float(((model(torch.from_numpy(x)) - torch.from_numpy(y)) ** 2)
-                                .sum()) / 2)
+                idx = val_idx[k:k + 1024]
+                vl.append(float(((model(ds.network_input(idx, points))
+                                  - torch.from_numpy(ds.action[idx])) ** 2).sum()) / 2)
         path = save_policy(model, stage / f"epoch-{epoch + 1}.pt", kind, feats,
                            {"epoch": epoch + 1, "samples": len(ds)})
         tmp = stage / "optimizer.tmp"

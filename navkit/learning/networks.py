@@ -36,16 +36,18 @@ torch is imported when this module is; import it lazily from code that does not 
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import NamedTuple
 
 import numpy as np
 import torch
 from torch import nn
 
-from navkit.learning.features import CHANNELS, DEFAULT, FLAT_SIZE, IMAGE_SIZE
+from navkit.learning.features import CHANNELS, DEFAULT, FLAT_SIZE, IMAGE_SIZE, DRLVOFeatures
 
 
 @dataclass(frozen=True)
@@ -243,6 +245,89 @@ class SplitEncoder(nn.Module):
                          dim=1)
 
 
+class SetInput(NamedTuple):
+    """The ``cpu-set`` network's input in parts: what its encoder reads of the flat
+    observation, without the 80 x 80 images it is carried in. Lidar rows (B, 20, 80) scaled as
+    in the image, the pedestrian points (B, K, 6) and their mask (B, K) (:func:`set_points`),
+    the sub-goal (B, 2); float32 tensors (the mask bool). The PPO update and the rollouts feed
+    this instead of rebuilding and re-reading 19,202 floats a sample."""
+
+    lidar: torch.Tensor
+    points: torch.Tensor
+    mask: torch.Tensor
+    goal: torch.Tensor
+
+
+def set_encoder_points(model: object) -> int | None:
+    """The K of a policy's set encoder (whose inputs can be a :class:`SetInput`); None for a
+    policy without one (another encoder, an A1 network)."""
+    spec = getattr(model, "spec", None)
+    return spec.set_points if getattr(spec, "encoder", None) == "set" else None
+
+
+@functools.lru_cache(maxsize=1)
+def _cell_geometry() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(centres (n*n, 2) [m], distances (n*n,) [m], ranks (n*n,)) of the pedestrian grid's
+    cells in the robot frame (:func:`navkit.learning.features.pedestrian_cells` inverted);
+    a cell's rank is its place in the order of distance, equal distances by cell index, so
+    that the points of a grid are one set on every path."""
+    n, cell = DEFAULT.grid_cells, DEFAULT.cell_size
+    rows, cols = torch.meshgrid(torch.arange(n), torch.arange(n), indexing="ij")
+    x = (rows.flatten().float() + 0.5) * cell
+    y = n * cell / 2 - (cols.flatten().float() + 0.5) * cell
+    dist = torch.hypot(x, y)
+    rank = torch.empty_like(dist)
+    rank[torch.argsort(dist, stable=True)] = torch.arange(dist.numel(), dtype=dist.dtype)
+    return torch.stack([x, y], dim=1), dist, rank
+
+
+def set_points(counts: np.ndarray, cells: np.ndarray, velocities: np.ndarray, k: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The set encoder's points of B samples' occupied pedestrian cells, in numpy: (points
+    (B, k, 6) float32, mask (B, k) bool), the same values as
+    :meth:`SetEncoder.pedestrian_points` of the grids bit for bit.
+
+    ``counts`` (B,): occupied cells a sample; ``cells`` (N,): their flat indices ``row * n +
+    col``, grouped by sample in order; ``velocities`` (N, 2) float32: the grids' values there.
+    Of each sample the ``k`` cells of lowest rank (nearest the robot) become points (x / 10,
+    y / 10, vx, vy, d / 10, closing speed) at the cell centres, nearest first."""
+    xy_all, dist_all, rank_all = (t.numpy() for t in _cell_geometry())
+    b = len(counts)
+    counts = np.asarray(counts, dtype=np.int64)
+    sample = np.repeat(np.arange(b), counts)
+    order = np.lexsort((rank_all[cells], sample))
+    cells, vel, sample = cells[order], velocities[order], sample[order]
+    slot = np.arange(len(cells)) - np.repeat(np.cumsum(counts) - counts, counts)
+    keep = slot < k
+    cells, vel, sample, slot = cells[keep], vel[keep], sample[keep], slot[keep]
+    xy = xy_all[cells]
+    d = dist_all[cells][:, None]
+    closing = -(xy * vel).sum(-1, keepdims=True) / d
+    pts = np.zeros((b, k, 6), dtype=np.float32)
+    pts[sample, slot] = np.concatenate([xy / np.float32(10.0), vel, d / np.float32(10.0),
+                                        closing], axis=1)
+    mask = np.zeros((b, k), dtype=bool)
+    mask[sample, slot] = True
+    return pts, mask
+
+
+def grid_points(grids: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`set_points` of one sample's pedestrian grids (2, n, n) float32: (points (1, k,
+    6), mask (1, k))."""
+    v = grids.reshape(2, -1)
+    cells = np.flatnonzero(np.abs(v).sum(0) > 0)
+    return set_points(np.array([len(cells)]), cells, v[:, cells].T, k)
+
+
+def set_input(lidar: np.ndarray, grids: np.ndarray, goal: np.ndarray, k: int) -> SetInput:
+    """The :class:`SetInput` (batch 1) of one decision's features: lidar rows (20, 80),
+    pedestrian grids (2, n, n) and sub-goal (2,), float32."""
+    pts, mask = grid_points(grids, k)
+    return SetInput(torch.from_numpy(np.asarray(lidar, np.float32)[None]),
+                    torch.from_numpy(pts), torch.from_numpy(mask),
+                    torch.from_numpy(np.asarray(goal, np.float32)[None]))
+
+
 class SetEncoder(nn.Module):
     """The ``cpu-set`` encoder: the lidar rows as in :class:`SplitEncoder`, the pedestrian
     grids read as a set of points (after Zaheer et al., "Deep Sets", NeurIPS 2017).
@@ -265,27 +350,24 @@ class SetEncoder(nn.Module):
         w = spec.set_width
         self.point = nn.Sequential(nn.Linear(6, w), nn.ReLU(inplace=True), nn.Linear(w, w),
                                    nn.ReLU(inplace=True))
-        # cell centres of the features' grid (features.pedestrian_cells inverted)
-        n, cell = DEFAULT.grid_cells, DEFAULT.cell_size
-        rows, cols = torch.meshgrid(torch.arange(n), torch.arange(n), indexing="ij")
-        x = (rows.flatten().float() + 0.5) * cell
-        y = n * cell / 2 - (cols.flatten().float() + 0.5) * cell
-        self.register_buffer("cell_xy", torch.stack([x, y], dim=1), persistent=False)
-        dist = torch.hypot(x, y)
-        self.register_buffer("cell_dist", dist, persistent=False)
-        # each cell's place in the order of distance, equal distances by cell index: the
-        # points a grid gives are then one set, on every path below
-        rank = torch.empty_like(dist)
-        rank[torch.argsort(dist, stable=True)] = torch.arange(dist.numel(), dtype=dist.dtype)
-        self.register_buffer("cell_rank", rank, persistent=False)
+        xy, dist, rank = _cell_geometry()
+        self.register_buffer("cell_xy", xy.clone(), persistent=False)
+        self.register_buffer("cell_dist", dist.clone(), persistent=False)
+        self.register_buffer("cell_rank", rank.clone(), persistent=False)
         self.out_dim = l2 * (IMAGE_SIZE // 4) + 2 * w
 
     def pedestrian_points(self, grids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(points (B, K, 6), mask (B, K)) of the grids (B, 2, n, n): the K occupied cells
-        nearest the robot, nearest first (empty slots zero and masked out)."""
+        nearest the robot, nearest first (empty slots zero and masked out).
+
+        At batch 1, float32, without gradients and not while tracing (a planner's decision)
+        the points come from :func:`set_points`: the same values in about half the time of
+        the batched path's two dozen tensor operations (a trace would keep numpy's result as
+        a constant)."""
         if (grids.shape[0] == 1 and grids.dtype == torch.float32
                 and not torch.is_grad_enabled() and not torch.jit.is_tracing()):
-            return self._decision_points(grids)
+            pts, mask = grid_points(grids[0].numpy(), self.points)
+            return torch.from_numpy(pts), torch.from_numpy(mask)
         v = grids.flatten(2).transpose(1, 2)  # (B, n*n, 2)
         occupied = v.abs().sum(-1) > 0
         score = torch.where(occupied, -self.cell_rank, torch.full_like(self.cell_rank, -1e9))
@@ -298,33 +380,16 @@ class SetEncoder(nn.Module):
         pts = torch.cat([xy / 10.0, vel, d / 10.0, closing], dim=-1)
         return pts * mask.unsqueeze(-1), mask
 
-    def _decision_points(self, grids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`pedestrian_points` of one float32 grid (1, 2, n, n) at inference, in numpy:
-        the same points (the same float32 arithmetic) in about half the time, since the
-        batched path's two dozen tensor operations cost more at batch 1 than their work (not
-        while tracing: a trace would keep this path's result as a constant)."""
-        v = grids[0].reshape(2, -1).numpy()
-        cells = np.flatnonzero(np.abs(v).sum(0) > 0)
-        rank = self.cell_rank.numpy()
-        cells = cells[np.argsort(rank[cells], kind="stable")[:self.points]]
-        k = len(cells)
-        xy = self.cell_xy.numpy()[cells]
-        vel = v[:, cells].T
-        d = self.cell_dist.numpy()[cells][:, None]
-        closing = -(xy * vel).sum(-1, keepdims=True) / d
-        pts = np.zeros((1, self.points, 6), dtype=np.float32)
-        pts[0, :k] = np.concatenate([xy / np.float32(10.0), vel, d / np.float32(10.0),
-                                     closing], axis=1)
-        mask = np.zeros((1, self.points), dtype=bool)
-        mask[0, :k] = True
-        return torch.from_numpy(pts), torch.from_numpy(mask)
+    def encode(self, lidar: torch.Tensor, points: torch.Tensor, mask: torch.Tensor
+               ) -> torch.Tensor:
+        """The encoder's features of lidar rows (B, 20, 80) and pedestrian points."""
+        f = self.point(points) * mask.unsqueeze(-1)
+        count = mask.sum(1, keepdim=True).clamp(min=1)
+        return torch.cat([self.lidar(lidar), f.max(dim=1).values, f.sum(1) / count], dim=1)
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
         lidar = image[:, 0, :self.lidar_rows, :].contiguous()
-        pts, mask = self.pedestrian_points(image[:, 1:])
-        f = self.point(pts) * mask.unsqueeze(-1)
-        count = mask.sum(1, keepdim=True).clamp(min=1)
-        return torch.cat([self.lidar(lidar), f.max(dim=1).values, f.sum(1) / count], dim=1)
+        return self.encode(lidar, *self.pedestrian_points(image[:, 1:]))
 
 
 ENCODERS: dict[str, type[nn.Module]] = {"split": SplitEncoder, "set": SetEncoder}
@@ -348,7 +413,12 @@ class FeatureNet(nn.Module):
                                 nn.ReLU(inplace=True))
         self.out_dim = spec.feature_dim
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+    def forward(self, obs: torch.Tensor | SetInput) -> torch.Tensor:
+        """Features (B, 256) of flat observations (B, 19202), or of a :class:`SetInput`
+        (the ``set`` encoder only)."""
+        if isinstance(obs, SetInput):
+            enc = self.backbone.encode(obs.lidar, obs.points, obs.mask)
+            return self.fc(torch.cat([enc, obs.goal], dim=1))
         image, goal = split_flat(obs)
         return self.fc(torch.cat([self.backbone(image), goal], dim=1))
 
@@ -373,11 +443,12 @@ class ActorCritic(nn.Module):
             self.vf = nn.Sequential(nn.Linear(spec.feature_dim, spec.critic_hidden), nn.Tanh())
             self.value = nn.Linear(spec.critic_hidden, 1)
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """The mean actions (B, 2) (unclipped; the action space is [-1, 1]^2)."""
+    def forward(self, obs: torch.Tensor | SetInput) -> torch.Tensor:
+        """The mean actions (B, 2) (unclipped; the action space is [-1, 1]^2) of flat
+        observations or, for the ``set`` encoder, a :class:`SetInput`."""
         return self.action(self.pi(self.features(obs)))
 
-    def act_value(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def act_value(self, obs: torch.Tensor | SetInput) -> tuple[torch.Tensor, torch.Tensor]:
         if not self.has_critic:
             raise RuntimeError("this ActorCritic was built without a critic")
         f = self.features(obs)
@@ -514,12 +585,53 @@ def for_inference(model: nn.Module, precision: str = "float32", force: bool = Fa
     return run
 
 
+class _SetInputPolicy(nn.Module):
+    """A policy called with its :class:`SetInput`'s four tensors (what a trace takes)."""
+
+    def __init__(self, policy: nn.Module):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, lidar: torch.Tensor, points: torch.Tensor, mask: torch.Tensor,
+                goal: torch.Tensor) -> torch.Tensor:
+        return self.policy(SetInput(lidar, points, mask, goal))
+
+
+def decision_function(model: nn.Module, precision: str = "float32"
+                      ) -> Callable[[DRLVOFeatures], torch.Tensor]:
+    """Batch-1 inference of a DRL-VO policy (eval mode) on one decision's features: its
+    output (1, 2) float32 (call it without gradients).
+
+    For a ``set`` encoder in float32: a frozen TorchScript trace of the policy on its
+    :class:`SetInput` (:func:`set_input`), the eager module's outputs bit for bit in about
+    0.4 ms against 1.0 ms (docs/learning.md, "Benchmarks"): at batch 1 the eager module's time
+    goes to dispatching its few dozen operations, not to their arithmetic. The points come
+    from :func:`set_points` outside the trace, so the trace holds no data as constants.
+    Otherwise :func:`for_inference` in ``precision`` on the flat observation."""
+    k = set_encoder_points(model)
+    if k is None or precision != "float32":
+        run = for_inference(model, precision)
+        return lambda f: run(torch.from_numpy(f.flat())[None])
+
+    if model.training:
+        raise ValueError("decision_function needs a module in eval mode")
+    example = set_input(np.zeros((20, IMAGE_SIZE), np.float32),
+                        np.zeros((2, IMAGE_SIZE, IMAGE_SIZE), np.float32),
+                        np.zeros(2, np.float32), k)
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        frozen = torch.jit.freeze(torch.jit.trace(_SetInputPolicy(model).eval(), tuple(example)))
+    return lambda f: frozen(*set_input(f.lidar, f.peds, f.goal, k))
+
+
 def count_parameters(module: nn.Module) -> int:
     """Trainable parameters (BN running statistics excluded)."""
     return sum(p.numel() for p in module.parameters() if p.requires_grad)
 
 
 __all__ = ["ActorCritic", "Backbone", "Bottleneck", "ExtraBottleneck", "FeatureNet",
-           "LinearHeadCNN", "MaxPool3", "NETWORKS", "NetworkSpec", "Nearness", "SplitEncoder",
-           "count_parameters", "cpu_capability", "cpu_runs_bfloat16", "for_inference",
-           "fuse_batchnorm", "network_spec", "split_flat"]
+           "LinearHeadCNN", "MaxPool3", "NETWORKS", "NetworkSpec", "Nearness", "SetEncoder",
+           "SetInput", "SplitEncoder", "count_parameters", "cpu_capability",
+           "cpu_runs_bfloat16", "decision_function", "for_inference", "fuse_batchnorm",
+           "grid_points", "network_spec", "set_encoder_points", "set_input", "set_points",
+           "split_flat"]

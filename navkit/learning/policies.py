@@ -175,9 +175,9 @@ class _LearnedPlanner(_WeightsPlanner):
     Params = LearnedParams
 
     def load(self) -> tuple[Any, Any, FeatureConfig, dict[str, Any]]:
-        """The network (cached per process and file), its batch-1 inference function
-        (:func:`~navkit.learning.networks.for_inference` in ``precision``), its feature config
-        and file info."""
+        """The network (cached per process and file), its batch-1 inference function on a
+        decision's features (:func:`~navkit.learning.networks.decision_function` in
+        ``precision``), its feature config and file info."""
         p = self.params
         path = self._weights_path()
         if not p.weights and not path.exists():
@@ -191,11 +191,11 @@ class _LearnedPlanner(_WeightsPlanner):
         if key not in _CACHE:
             model, feats, info = load_policy(path, network=p.network, kind=self.kind)
             # load_policy builds a new module: it can be changed in place
-            from navkit.learning.networks import for_inference, fuse_batchnorm
+            from navkit.learning.networks import decision_function, fuse_batchnorm
 
             if p.fuse:
                 model = fuse_batchnorm(model)
-            _CACHE[key] = (model, for_inference(model, p.precision), feats, info)
+            _CACHE[key] = (model, decision_function(model, p.precision), feats, info)
         return _CACHE[key]
 
     def _weights_path(self) -> Path:
@@ -241,9 +241,8 @@ class _LearnedPlanner(_WeightsPlanner):
         """The network's action (2,) in [-1, 1] for ``obs`` (mean, or a sample)."""
         import torch
 
-        flat = self.features_of(obs).flat()
         with torch.no_grad():
-            mean = self.forward_(torch.from_numpy(flat)[None])[0].numpy().astype(float)
+            mean = self.forward_(self.features_of(obs))[0].numpy().astype(float)
         std = np.exp(self.model_.log_std.detach().float().numpy().astype(float))
         a = mean + std * self.rng_.standard_normal(2) if self.params.sample else mean
         return np.clip(np.nan_to_num(a), -1.0, 1.0)

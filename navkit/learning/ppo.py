@@ -166,6 +166,7 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
     ``log.jsonl``, ``state.json``, ``summary.json``."""
     import torch
 
+    from navkit.learning.networks import set_encoder_points
     from navkit.learning.weight_files import save_policy
 
     if kind not in PPO_KINDS:
@@ -250,7 +251,7 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
         rollout_s = time.perf_counter() - tic
         files = [r["file"] for r in results]
         parts = [dict(np.load(f)) for f in files]
-        batch, labels = rollout_batches(kind, parts)
+        batch, labels = rollout_batches(kind, parts, set_encoder_points(actor))
         taken = np.concatenate([p["taken"] for p in parts])
         old_logp = np.concatenate([p["logp"] for p in parts])
         rewards = np.concatenate([p["reward"] for p in parts])
@@ -260,7 +261,7 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
         tic = time.perf_counter()
         with torch.no_grad():
             values = np.concatenate([
-                actor.act_value(torch.from_numpy(batch(np.arange(k, min(n, k + 1024)))))
+                actor.act_value(batch(np.arange(k, min(n, k + 1024))))
                 [1].numpy() for k in range(0, n, 1024)])
         adv, ret = _gae(rewards, values, dones, cfg.gamma, cfg.gae_lambda)
         frac = min(1.0, state["steps"] / max(1, cfg.total_steps))
@@ -305,7 +306,7 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
     return summary
 
 
-def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], np.ndarray],
+def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], Any],
             labels: np.ndarray | None, taken: np.ndarray, old_logp: np.ndarray,
             adv: np.ndarray, ret: np.ndarray, cfg: PPOConfig, bc: float, train_actor: bool,
             rng: np.random.Generator) -> dict[str, float]:
@@ -328,7 +329,7 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], 
         perm = rng.permutation(n)
         for k in range(0, n, cfg.batch_size):
             idx = perm[k:k + cfg.batch_size]
-            x = torch.from_numpy(batch(idx))
+            x = batch(idx)
             it = torch.from_numpy(idx)
             feats = actor.features(x)
             value = actor.critic_value(x, feats)

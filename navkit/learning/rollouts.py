@@ -60,8 +60,11 @@ class RolloutPlanner(Planner):
 
     def __init__(self, model: Any, log_std: np.ndarray, teacher: TeacherLabels, seed: int,
                  reward: RewardConfig, noise_tau_s: float = 0.0):
+        from navkit.learning.networks import decision_function
+
         super().__init__()
-        self.model, self.log_std, self.view = model, np.asarray(log_std), teacher
+        self.log_std, self.view = np.asarray(log_std), teacher
+        self.decide = decision_function(model)
         self.rng = np.random.default_rng(seed)
         self.noise_tau_s = float(noise_tau_s)
         self.noise_: np.ndarray | None = None
@@ -93,7 +96,7 @@ class RolloutPlanner(Planner):
         label = self.view.label(obs)
         f = drlvo_features(obs, self.features)
         with torch.no_grad():
-            mean = self.model(torch.from_numpy(f.flat()[None]))[0].numpy()
+            mean = self.decide(f)[0].numpy()
         std = np.exp(self.log_std)
         a = mean + std * self._noise(obs.dt)
         logp = float(np.sum(-0.5 * ((a - mean) / std) ** 2 - self.log_std
@@ -249,16 +252,19 @@ def run_rollout_trial(job: tuple[str, Any, str, str, float, str]) -> dict[str, A
             "return": float(np.sum(arrays["reward"])), "error": result.error}
 
 
-def rollout_batches(kind: str, parts: list[dict[str, np.ndarray]]
-             ) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray]:
-    """(the network inputs of sample indices, the teacher's labels) of the rollout files'
-    arrays: DRL-VO features rebuilt from their compact storage, A1 observations as
-    recorded."""
+def rollout_batches(kind: str, parts: list[dict[str, np.ndarray]], points: int | None = None
+                    ) -> tuple[Callable[[np.ndarray], Any], np.ndarray]:
+    """(the network inputs of sample indices, as tensors; the teacher's labels) of the rollout
+    files' arrays: A1 observations as recorded; for DRL-VO
+    :meth:`~navkit.learning.demos.DemoSet.network_input` (``points``: the set encoder's K)."""
+    import torch
+
     if kind in A1_KINDS:
         obs = np.concatenate([p["obs"] for p in parts])
-        return (lambda idx: obs[idx]), np.concatenate([p["label"] for p in parts])
+        return (lambda idx: torch.from_numpy(obs[idx])), \
+            np.concatenate([p["label"] for p in parts])
     ds = DemoSet.merge(parts)
-    return (lambda idx: ds.batch(idx)[0]), ds.action
+    return (lambda idx: ds.network_input(idx, points)), ds.action
 
 
 __all__ = ["A1RolloutPlanner", "RolloutPlanner", "rollout_batches", "run_rollout_trial"]

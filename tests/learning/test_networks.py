@@ -208,3 +208,61 @@ def test_the_planners_accept_every_network_variant():
 
     allowed = get_args(get_args(LearnedParams.model_fields["network"].annotation)[0])
     assert set(allowed) == set(NETWORKS)
+
+
+def test_the_set_input_of_stored_samples_gives_the_flat_observations_features():
+    """The PPO update feeds the ``cpu-set`` network its parts (rollouts.rollout_batches with
+    ``points``) instead of the flat observations: the same actions and values, bit for bit,
+    for samples with no pedestrian, a few, more than the encoder reads, and equal distances."""
+    from navkit.learning.demos import DemoBuffer
+    from navkit.learning.features import DRLVOFeatures
+    from navkit.learning.networks import set_input
+    from navkit.learning.rollouts import rollout_batches
+
+    rng = np.random.default_rng(3)
+    buf = DemoBuffer()
+    for occupied in (0, 3, 24, 40, 7):
+        peds = np.zeros((2, 80, 80), np.float32)
+        for cell in rng.choice(80 * 40, occupied // 2 + 1, replace=False)[:occupied // 2]:
+            r, c = divmod(int(cell), 40)
+            peds[:, r, c] = rng.uniform(-1, 1, 2)
+            peds[:, r, 79 - c] = rng.uniform(-1, 1, 2)  # its mirror: the same distance
+        if occupied % 2:
+            peds[1, 2, 41] = -0.4  # one velocity component alone
+        lidar = rng.uniform(-1, 1, (20, 80)).astype(np.float16).astype(np.float32)
+        buf.add(DRLVOFeatures(lidar, peds, rng.uniform(-1, 1, 2).astype(np.float32)),
+                np.zeros(2, np.float32))
+    net = ActorCritic("cpu-set", critic=True)
+    decided = DRLVOFeatures(lidar, peds, np.array([0.3, -0.8]))  # a rollout's decision
+    with torch.no_grad():
+        assert torch.equal(net(set_input(decided.lidar, decided.peds, decided.goal,
+                                         net.spec.set_points)),
+                           net(torch.from_numpy(decided.flat()[None])))
+    flat, _ = rollout_batches("drlvo", [buf.arrays()])
+    parts, _ = rollout_batches("drlvo", [buf.arrays()], net.spec.set_points)
+    idx = np.array([4, 0, 2, 1, 3, 2])
+    with torch.no_grad():
+        a_flat, v_flat = net.act_value(flat(idx))
+        a_parts, v_parts = net.act_value(parts(idx))
+    assert torch.equal(a_flat, a_parts) and torch.equal(v_flat, v_parts)
+    assert parts(idx).mask.sum(1).tolist() == [7, 0, 24, 3, 24, 24]
+
+
+@pytest.mark.parametrize("network", ["cpu-set", "cpu"])
+def test_the_decision_function_gives_the_modules_actions(network):
+    """Planners and rollouts decide through decision_function (a frozen trace on the set
+    encoder's parts): the eager module's output, bit for bit."""
+    from navkit.learning.features import DRLVOFeatures, pedestrian_grids
+    from navkit.learning.networks import decision_function
+
+    torch.manual_seed(0)
+    net = ActorCritic(network).eval()
+    decide = decision_function(net)
+    rng = np.random.default_rng(1)
+    for n_peds in (0, 2, 30):
+        peds = pedestrian_grids(rng.uniform([0, -9], [19, 9], (n_peds, 2)),
+                                rng.uniform(-1.5, 1.5, (n_peds, 2)))
+        f = DRLVOFeatures(rng.uniform(-1, 1, (20, 80)).astype(np.float32), peds,
+                          rng.uniform(-1, 1, 2).astype(np.float32))
+        with torch.no_grad():
+            assert torch.equal(decide(f), net(torch.from_numpy(f.flat())[None]))
