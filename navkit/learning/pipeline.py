@@ -416,6 +416,8 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a
                  "pipeline_wall_s": record.get("wall_s"),
                  "wall_s": summary.get("wall_s"), "training": summary.get("config"),
                  "selected_by": summary.get("best")}
+        if record.get("notes"):  # what was done to the run folder by hand, if anything
+            entry["notes"] = record["notes"]
         if kind in A1_KINDS:
             entry["steps"] = {"ppo_env_steps_total": summary.get("steps"),
                               "ppo_env_steps_selected": (summary.get("best") or {}).get(
