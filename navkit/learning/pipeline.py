@@ -389,7 +389,8 @@ def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a
          dest: Path | None = None) -> list[Path]:
     """Copy ``out/<kind>/best.pt`` into the package weights folder as ``<kind>-<network>.pt``
     with a manifest entry: the pipeline's command, commit, machine and wall time, the stage's
-    configuration, environment steps and the selection that kept the file."""
+    configuration, environment steps, the selection that kept the file and the record's
+    ``notes`` (what was done to the run folder by hand, if anything)."""
     from navkit.learning import WEIGHTS_DIR
     from navkit.learning.weight_files import load_policy, write_manifest_entry
 

@@ -70,6 +70,9 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert again["sitting_log"][0]["command"] == "navkit train all (test)"
     assert "commit" in again["sitting_log"][1] and again["sitting_log"][1]["started"]
     assert (out / "drlvo" / "best.pt").read_bytes() == before
+    record_path = out / "pipeline.json"  # a note on what was done to the folder by hand
+    record = json.loads(record_path.read_text())
+    record_path.write_text(json.dumps(record | {"notes": ["a stage removed (test)"]}))
     dest = tmp_path / "weights"
     shipped = ship(out, ("cnn", "drlvo"), dest=dest)
     assert [p.name for p in shipped] == ["cnn-cpu-set.pt", "drlvo-cpu-set.pt"]
@@ -79,6 +82,7 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert entry["machine"]["cores"] >= 1 and entry["steps"]["ppo_env_steps_total"] >= 200
     assert entry["init"]["dagger_rounds"][0]["round"] == 1
     assert len(entry["sittings"]) == 2
+    assert entry["notes"] == ["a stage removed (test)"]
     model, _, info = load_policy(dest / "drlvo-cpu-set.pt", kind="drlvo")
     assert info["network"] == "cpu-set"
 
