@@ -189,69 +189,32 @@ def pool_sectors(ranges: np.ndarray, sectors: int) -> tuple[np.ndarray, np.ndarr
     return (np.array([p.min() for p in parts]), np.array([p.mean() for p in parts]))
 
 
-def scan_rows(ranges: np.ndarray, window: slice, range_max: float,
-              config: FeatureConfig = DEFAULT) -> np.ndarray:
-    """One scan's two lidar rows (2, sectors) float32 in [-1, 1]: the minima, then the means
-    of the sectors of its beams in ``window`` (see the module docstring)."""
-    r = clean_ranges(np.asarray(ranges, dtype=float)[window], range_max, config.invalid)
-    n = r.shape[0]
-    if n % config.sectors == 0:
-        g = r.reshape(config.sectors, n // config.sectors)
-        pooled = np.stack([g.min(axis=1), g.mean(axis=1)])
-    else:
-        pooled = np.stack(pool_sectors(r, config.sectors))
-    return (np.clip(pooled, 0.0, config.range_scale) * (2.0 / config.range_scale)
-            - 1.0).astype(np.float32)
-
-
-class LidarRowCache:
-    """Each scan's two lidar rows, kept while the scan is in the history. A scan stays in the
-    history for ``n_scans`` decisions, so it is pooled once instead of at each of them (about
-    0.3 ms of a 4-6 ms rollout decision, docs/learning.md "Benchmarks").
-
-    Keyed by the scan array's identity: :class:`navkit.sim.observe.ScanHistory` hands out the
-    same read-only arrays at every decision, and the cache holds each array it keys, so no
-    identity is reused while it is cached. Writable arrays (which could change in place) are
-    pooled afresh every time; a change of the pooling parameters empties the cache.
-    """
-
-    def __init__(self) -> None:
-        self._params: tuple[Any, ...] | None = None
-        self._rows: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-    def rows(self, scans: Sequence[np.ndarray], window: slice, range_max: float,
-             config: FeatureConfig) -> list[np.ndarray]:
-        """:func:`scan_rows` of each scan; entries of scans no longer given are dropped."""
-        params = (window.start, window.stop, float(range_max), config)
-        if params != self._params:
-            self._params, self._rows = params, {}
-        kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        out = []
-        for scan in scans:
-            hit = kept.get(id(scan)) or self._rows.get(id(scan))
-            if hit is None or hit[0] is not scan or scan.flags.writeable:
-                hit = (scan, scan_rows(scan, window, range_max, config))
-            kept[id(scan)] = hit
-            out.append(hit[1])
-        self._rows = kept
-        return out
-
-
 def lidar_rows(history: Sequence[np.ndarray], angle_min: float, angle_increment: float,
-               range_max: float, config: FeatureConfig = DEFAULT,
-               cache: LidarRowCache | None = None) -> np.ndarray:
+               range_max: float, config: FeatureConfig = DEFAULT) -> np.ndarray:
     """The lidar history (2 n_scans, sectors) float32 in [-1, 1]: per scan, oldest first, a
-    row of sector minima then a row of sector means (see the module docstring); ``cache``
-    keeps each scan's rows between calls."""
+    row of sector minima then a row of sector means (see the module docstring)."""
     scans = list(history)
     if not scans:
         raise ValueError("the scan history is empty")
     scans = scans[-config.n_scans:]
     scans = [scans[0]] * (config.n_scans - len(scans)) + scans
     window = beam_window(len(scans[-1]), angle_min, angle_increment, config.fov)
-    rows = (cache.rows(scans, window, range_max, config) if cache is not None
-            else [scan_rows(s, window, range_max, config) for s in scans])
-    return np.concatenate(rows)
+    r = np.stack([np.asarray(s, dtype=float)[window] for s in scans])  # (n_scans, beams)
+    bad = ~np.isfinite(r)
+    if bad.any():
+        r[bad] = range_max if config.invalid == "max" else 0.0
+    n = r.shape[1]
+    out = np.empty((config.n_scans, 2, config.sectors), dtype=np.float64)
+    if n % config.sectors == 0:
+        g = r.reshape(config.n_scans, config.sectors, n // config.sectors)
+        out[:, 0] = g.min(axis=2)
+        out[:, 1] = g.mean(axis=2)
+    else:
+        for i in range(config.n_scans):
+            out[i, 0], out[i, 1] = pool_sectors(r[i], config.sectors)
+    out = out.reshape(config.lidar_rows, config.sectors)
+    out = np.clip(out, 0.0, config.range_scale) * (2.0 / config.range_scale) - 1.0
+    return out.astype(np.float32)
 
 
 def tile_lidar(rows: np.ndarray, size: int = IMAGE_SIZE) -> np.ndarray:
@@ -382,14 +345,11 @@ class DRLVOFeatures:
         return np.concatenate([self.image().ravel(), self.goal]).astype(np.float32, copy=False)
 
 
-def drlvo_features(obs: Observation, config: FeatureConfig = DEFAULT,
-                   cache: LidarRowCache | None = None) -> DRLVOFeatures:
-    """The DRL-VO observation of one navkit Observation (``cache``: the lidar rows of the
-    scans already seen, kept by a planner between its decisions)."""
+def drlvo_features(obs: Observation, config: FeatureConfig = DEFAULT) -> DRLVOFeatures:
+    """The DRL-VO observation of one navkit Observation."""
     scan = obs.scan
     history = obs.scan_history if len(obs.scan_history) else (scan.ranges,)
-    lidar = lidar_rows(history, scan.angle_min, scan.angle_increment, scan.range_max, config,
-                       cache)
+    lidar = lidar_rows(history, scan.angle_min, scan.angle_increment, scan.range_max, config)
     peds = pedestrian_grids(obs.tracks.positions, obs.tracks.velocities, config)
     sub = (visible_subgoal(obs, config.subgoal_margin) if config.subgoal == "visible"
            else obs.subgoal)
@@ -412,6 +372,7 @@ def flat_from_parts(lidar: np.ndarray, peds: np.ndarray, goal: np.ndarray) -> np
 
 
 __all__ = ["CHANNELS", "DEFAULT", "DRLVOFeatures", "FLAT_SIZE", "FeatureConfig", "IMAGE_SIZE",
-           "LidarRowCache", "beam_window", "clean_ranges", "drlvo_features", "flat_from_parts",
-           "lidar_rows", "pedestrian_cells", "pedestrian_grids", "pool_sectors", "scan_rows",
-           "subgoal_feature", "tile_lidar", "visible_subgoal"]
+           "beam_window", "clean_ranges", "drlvo_features", "flat_from_parts", "lidar_rows",
+           "pedestrian_cells", "pedestrian_grids", "pool_sectors", "subgoal_feature",
+           "visible_subgoal",
+           "tile_lidar"]

@@ -59,7 +59,7 @@ from scipy.spatial import cKDTree
 from navkit.contract import Tracks
 from navkit.learning.demos import DemoBuffer, DemoSet
 from navkit.learning.env import command_to_action
-from navkit.learning.features import FeatureConfig, LidarRowCache, drlvo_features
+from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.planners.base import Command, Planner
 from navkit.tracking.metrics import gated_assignment
 
@@ -272,7 +272,6 @@ class LabellingPlanner(Planner):
         #: ``features``, ``v_scale`` and ``w_scale``
         self.student = student
         self.features = features or FeatureConfig()
-        self.lidar_cache = LidarRowCache()
         self.v_scale, self.w_scale = v_scale, w_scale
         self.buffer = DemoBuffer()
         self.driver_rng = np.random.default_rng(seed)
@@ -301,7 +300,7 @@ class LabellingPlanner(Planner):
 
     def _record(self, obs: Any, label: Command) -> None:
         if self.student is None:
-            self.buffer.add(drlvo_features(obs, self.features, self.lidar_cache),
+            self.buffer.add(drlvo_features(obs, self.features),
                             command_to_action(label.v, label.w, self.v_scale, self.w_scale))
         else:
             self.buffer.add(self.student.features_of(obs),

@@ -54,12 +54,7 @@ from navkit.learning.a1 import (
     a1_observation,
     command_of,
 )
-from navkit.learning.features import (
-    DRLVOFeatures,
-    FeatureConfig,
-    LidarRowCache,
-    drlvo_features,
-)
+from navkit.learning.features import DRLVOFeatures, FeatureConfig, drlvo_features
 from navkit.learning.weight_files import (
     DEFAULT_NETWORK,
     WeightsError,
@@ -217,7 +212,6 @@ class _LearnedPlanner(_WeightsPlanner):
         super().reset(robot, goal, seed=seed)
         self._set_threads()
         self.model_, self.forward_, self.features_, self.info_ = self.load()
-        self.lidar_cache_ = LidarRowCache()
         if self.params.subgoal != "file":
             self.features_ = dataclasses.replace(self.features_, subgoal=self.params.subgoal,
                                                  subgoal_margin=self.params.subgoal_margin)
@@ -233,7 +227,7 @@ class _LearnedPlanner(_WeightsPlanner):
         records exactly this for a student deployed alike (:mod:`navkit.learning.barn_training`)."""
         if self.params.barn:
             obs = self._barn_view(obs)
-        return drlvo_features(obs, self.features_, self.lidar_cache_)
+        return drlvo_features(obs, self.features_)
 
     def action_of(self, obs: Observation, v: float, w: float) -> np.ndarray:
         """The action (2,) in [-1, 1] that :meth:`act` would turn into ``(v, w)`` [m/s, rad/s]

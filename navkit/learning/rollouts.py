@@ -33,7 +33,7 @@ from navkit.learning.a1 import (
 from navkit.learning.a1_env import at_decision_rate
 from navkit.learning.demos import DemoBuffer, DemoSet
 from navkit.learning.env import action_to_command, command_to_action
-from navkit.learning.features import FeatureConfig, LidarRowCache, drlvo_features
+from navkit.learning.features import FeatureConfig, drlvo_features
 from navkit.learning.imitation import TEACHER, TeacherLabels, trial_task
 from navkit.learning.rewards import (
     RewardConfig,
@@ -70,7 +70,6 @@ class RolloutPlanner(Planner):
         self.noise_: np.ndarray | None = None
         self.reward = reward
         self.features = FeatureConfig()
-        self.lidar_cache = LidarRowCache()
         self.buffer = DemoBuffer()
         self.actions: list[np.ndarray] = []
         self.logp: list[float] = []
@@ -95,7 +94,7 @@ class RolloutPlanner(Planner):
             self.dones.append(False)
         self.prev_dist_ = float(np.hypot(*obs.goal))
         label = self.view.label(obs)
-        f = drlvo_features(obs, self.features, self.lidar_cache)
+        f = drlvo_features(obs, self.features)
         with torch.no_grad():
             mean = self.decide(f)[0].numpy()
         std = np.exp(self.log_std)

@@ -213,29 +213,3 @@ def test_feature_files_from_before_the_subgoal_key_read_as_pursuit():
     assert FeatureConfig().subgoal == "pursuit"
     with pytest.raises(ValueError, match="subgoal"):
         FeatureConfig(subgoal="nearest")
-
-
-def test_the_lidar_row_cache_gives_the_rows_of_a_fresh_pooling():
-    """Planners keep each scan's pooled rows while it is in the history; the rows must be a
-    fresh pooling's, as the history slides, for writable arrays changed in place, and when
-    the pooling's parameters change."""
-    from navkit.learning.features import DEFAULT, LidarRowCache
-    from navkit.sim.observe import ScanHistory
-
-    rng = np.random.default_rng(4)
-    amin, inc = -3 * np.pi / 4, 1.5 * np.pi / 1080
-    cache, history = LidarRowCache(), ScanHistory(10)
-    for step in range(25):
-        scan = rng.uniform(0.1, 35.0, 1080)
-        scan[rng.random(1080) < 0.05] = np.inf
-        history.push(scan)
-        config = FeatureConfig(fov="full" if step >= 20 else "front")
-        cached = lidar_rows(history.scans, amin, inc, 30.0, config, cache)
-        assert np.array_equal(cached, lidar_rows(history.scans, amin, inc, 30.0, config))
-    assert len(cache._rows) == 10  # only the history's scans are kept
-    writable = [rng.uniform(0.1, 35.0, 1080) for _ in range(3)]
-    first = lidar_rows(writable, amin, inc, 30.0, DEFAULT, cache)
-    writable[1][:] = 0.5  # a caller's array changed in place
-    again = lidar_rows(writable, amin, inc, 30.0, DEFAULT, cache)
-    assert np.array_equal(again, lidar_rows(writable, amin, inc, 30.0))
-    assert not np.array_equal(first, again)
