@@ -615,8 +615,8 @@ def decision_function(model: nn.Module, precision: str = "float32"
 
     if model.training:
         raise ValueError("decision_function needs a module in eval mode")
-    example = set_input(np.zeros((20, IMAGE_SIZE), np.float32),
-                        np.zeros((2, IMAGE_SIZE, IMAGE_SIZE), np.float32),
+    example = set_input(np.zeros((DEFAULT.lidar_rows, DEFAULT.sectors), np.float32),
+                        np.zeros((2, DEFAULT.grid_cells, DEFAULT.grid_cells), np.float32),
                         np.zeros(2, np.float32), k)
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
