@@ -267,8 +267,7 @@ def bench_train(legs: int | None = None, workers: int = 2) -> list[dict[str, Any
                 train_ppo(root, kind, None, cfg)
                 name = f"{kind} ppo iteration (rollout at 10 Hz + update, from scratch)"
             else:
-                train_ppo(root, kind, weights, cfg, init_score={"success": 0.0,
-                                                                "collision_static": 1.0})
+                train_ppo(root, kind, weights, cfg)
                 name = "ppo iteration (rollout + update)"
             rows.append(_ppo_row(root / kind, f"{name}, {cfg.trials_per_iter} x {legs} "
                                  f"legs, {cfg.threads} update threads", workers))

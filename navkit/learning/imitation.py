@@ -571,11 +571,12 @@ def fit_policy(stage: Path, files: Sequence[Path], cfg: FitConfig, kind: str,
 # --------------------------------------------------------------------------- selection
 
 
-def _scored_trial(job: tuple[str, dict[str, Any], int, int, int]) -> list[dict[str, Any]]:
+def _scored_trial(job: tuple[str, dict[str, Any], int, int, int, int]
+                  ) -> list[dict[str, Any]]:
     from navkit.eval.protocol import run_trial
 
-    kind, params, peds, goals, trial = job
-    spec = TrialSpec("lobby", peds, goals, SELECT_SEED + trial)
+    kind, params, peds, goals, seed, trial = job
+    spec = TrialSpec("lobby", peds, goals, seed + trial)
     res = run_trial(trial_task(spec, planner=kind, params=params, random_goals=False))
     return [{"outcome": leg.outcome, "kind": leg.metrics.get("collision_kind"),
              "speed": leg.metrics.get("avg_speed_mps"), "error": leg.metrics.get("error")}
@@ -583,18 +584,19 @@ def _scored_trial(job: tuple[str, dict[str, Any], int, int, int]) -> list[dict[s
 
 
 def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
-                   workers: int = 2, goals: int = 25) -> dict[str, Any]:
+                   workers: int = 2, goals: int = 25, seed: int = SELECT_SEED
+                   ) -> dict[str, Any]:
     """Success, collision (pedestrian, static) and timeout rates of a weight file on protocol
     trials of the lobby's goal sequence (its first ``goals``) at ``peds`` pedestrians, MHT,
-    seeds from
-    ``SELECT_SEED`` on (disjoint from training and from the reported seed 0)."""
+    trial seeds ``seed``, ``seed + 1``, ... (default ``SELECT_SEED``: the imitation stages';
+    disjoint from training and from the reported seed 0)."""
     from navkit.learning.weight_files import load_policy
 
     _, _, info = load_policy(weights, check_manifest=False)
     params = {"weights": str(weights), "network": info["network"], "threads": 1}
     legs: list[dict[str, Any]] = []
-    pool_map(_scored_trial, [(kind, params, peds, goals, t) for t in range(trials)], workers,
-             legs.extend)
+    pool_map(_scored_trial, [(kind, params, peds, goals, seed, t) for t in range(trials)],
+             workers, legs.extend)
     errors = [leg["error"] for leg in legs if leg["outcome"] == "error"]
     if legs and len(errors) == len(legs):  # a file the planner cannot drive: no score at all
         raise ValueError(f"{weights}: every selection leg of {kind} ended in an error, "

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 from navkit.learning.a1 import A1_KINDS
 from navkit.learning.imitation import (
+    SELECT_SEED,
     TRAIN_NETWORK,
     FitConfig,
     append_log,
@@ -293,12 +294,13 @@ class PipelineConfig:
 #: and 4 epochs; smaller minibatches for the small network; the KL stop at 0.5 only (at 0.03
 #: it ended every epoch of the first iterations, where the imitation term moves an untrained
 #: policy far); the Gaussian of A1-RC starts at a standard deviation of 0.6 (of the action
-#: range [-1, 1]); a selection every 60 iterations (at 10 Hz about 150,000 steps, as DRL-VO's
-#: 32), and one at the end.
+#: range [-1, 1]); a selection every 60 iterations (at 10 Hz about 150,000 steps) and one at
+#: the end, on the imitation stages' selection trials (``SELECT_SEED``: no imitation stage
+#: chose an A1 start, so their scores are not biased by it).
 A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
                           "batch_size": 256, "bc_coef": 1.0, "bc_final": 0.01,
                           "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5,
-                          "target_kl": 0.5, "select_every": 60}
+                          "target_kl": 0.5, "select_every": 60, "select_seed": SELECT_SEED}
 
 
 def ppo_config(kind: str, cfg: PipelineConfig) -> PPOConfig:
@@ -333,16 +335,15 @@ def stage_a1(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_
 
 def stage_ppo(out: Path, kind: str, cfg: PipelineConfig, progress: Progress = no_progress
               ) -> dict[str, Any]:
-    """PPO for ``kind`` from the DAgger policy (its selection score is PPO's step 0)."""
+    """PPO for ``kind`` from the DAgger policy (scored again on PPO's own selection trials
+    as its step 0)."""
     from navkit.learning.ppo import train_ppo
 
     done = _summary(out / kind)
     if done:
         return done
-    dagger = _summary(out / "dagger")
-    assert dagger is not None
-    return train_ppo(out, kind, out / "dagger" / "best.pt", ppo_config(kind, cfg), progress,
-                     init_score=dagger["best"])
+    assert _summary(out / "dagger") is not None
+    return train_ppo(out, kind, out / "dagger" / "best.pt", ppo_config(kind, cfg), progress)
 
 
 def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = no_progress,

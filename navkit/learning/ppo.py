@@ -27,9 +27,12 @@ place; three runs from a cloned policy collapsed within 5,000 steps here, docs/l
   visited state (the teacher labels while the learner drives, as in DAgger) decays
   geometrically from ``bc_coef`` to ``bc_final`` over the run;
 - an epoch stops early once the approximate KL divergence passes ``target_kl``;
-- checkpoints are selected on protocol trials of the lobby (seeds disjoint from training and
-  from the reported ones), the starting policy included, so the kept policy is never worse
-  than the start on those trials.
+- checkpoints are selected on protocol trials of the lobby with seeds of their own
+  (``select_seed``: disjoint from training, from the reported seed 0 and from the imitation
+  stages' selection, which chose the start), the starting policy scored on them too, so the
+  kept policy is never worse than the start on those trials. Reusing the start's score from
+  the DAgger selection biased it upward: it was the best of four rounds on the same legs
+  (docs/learning.md, "Session 21").
 
 The A1 baselines (``a1-rd``, ``a1-rc``; :mod:`navkit.learning.a1`) run the same loop from
 scratch: a freshly initialised :class:`~navkit.learning.a1_networks.A1Network`, decisions at
@@ -71,6 +74,9 @@ ROLLOUT_TRIAL0 = 1_000_000
 #: offset of each kind's rollout trials from ROLLOUT_TRIAL0 (disjoint training trials)
 ROLLOUT_OFFSETS = {"drlvo": 0, "drl": 500_000, "a1-rd": 1_000_000, "a1-rc": 1_500_000}
 PPO_KINDS = tuple(ROLLOUT_OFFSETS)
+#: first trial seed of the PPO stages' selections: disjoint from the imitation stages'
+#: (``SELECT_SEED``, 20,000,000 on), whose best round is PPO's start
+PPO_SELECT_SEED = 21_000_000
 
 
 @dataclass
@@ -101,11 +107,13 @@ class PPOConfig:
     teacher_view: str = "mht"
     """what the teacher of the imitation term reads: ``mht`` (the learner's Observation) or
     ``ground-truth`` (the true pedestrians; :class:`~navkit.learning.imitation.TeacherLabels`)"""
-    select_every: int = 32
-    """iterations between selections (about 150,000 environment steps: with the start's
-    score and the last iteration's, three selections in a run of 300,000 steps; the 12 of
-    sessions 14-16 spent 4 min each on selections none of which resolved from the start's
-    score, docs/learning.md, "Session 17")"""
+    select_every: int = 0
+    """iterations between selections; 0: the start and the last iteration only (two
+    selections a stage; the 12 of sessions 14-16 and the 3 of sessions 17-20 spent 4 min
+    each on selections none of which resolved from the start's score, docs/learning.md,
+    "Session 17" and "Session 21")"""
+    select_seed: int = PPO_SELECT_SEED
+    """first trial seed of the selections (:func:`~navkit.learning.imitation.protocol_score`)"""
     select_trials: int = 12
     """protocol trials of 25 lobby legs a selection scores (300 legs: 195-260 s of the two
     cores, measured in sessions 14 and 15)"""
@@ -159,8 +167,7 @@ def _gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, gamma: floa
 
 
 def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = None,
-              progress: Progress = no_progress, init_score: dict[str, Any] | None = None
-              ) -> dict[str, Any]:
+              progress: Progress = no_progress) -> dict[str, Any]:
     """PPO for ``kind`` (``drlvo`` with r_d, ``drl`` without, from the weight file ``init``;
     ``a1-rd`` / ``a1-rc`` from scratch, ``init`` None); writes ``out/<kind>``: ``best.pt``,
     ``log.jsonl``, ``state.json``, ``summary.json``."""
@@ -202,11 +209,8 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
     def select() -> None:
         actor.eval()
         path = save_policy(actor, current, kind, feats, {"ppo_steps": state["steps"]})
-        if state["best"] is None and init_score is not None and state["steps"] == 0:
-            s = dict(init_score)
-        else:
-            s = protocol_score(path, kind, trials=cfg.select_trials, workers=cfg.workers,
-                               goals=cfg.select_goals)
+        s = protocol_score(path, kind, trials=cfg.select_trials, workers=cfg.workers,
+                           goals=cfg.select_goals, seed=cfg.select_seed)
         rec = {"event": "select", "iteration": state["iteration"], "steps": state["steps"],
                "wall_s": elapsed(), **s}
         if better(s, state["best"]):
@@ -290,7 +294,7 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
         for f in files:
             Path(f).unlink(missing_ok=True)
         progress(min(state["steps"], cfg.total_steps), cfg.total_steps, f"{kind} PPO steps")
-        if (it + 1) % cfg.select_every == 0:
+        if cfg.select_every and (it + 1) % cfg.select_every == 0:
             select()
         save()
     if pool is not None:
@@ -370,4 +374,4 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], 
             "early_stop": stop}
 
 
-__all__ = ["PPOConfig", "PPO_KINDS", "ROLLOUT_OFFSETS", "train_ppo"]
+__all__ = ["PPOConfig", "PPO_KINDS", "PPO_SELECT_SEED", "ROLLOUT_OFFSETS", "train_ppo"]

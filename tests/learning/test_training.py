@@ -223,3 +223,45 @@ def test_a_selection_whose_every_leg_errs_is_an_error_not_a_zero_score(monkeypat
     score = imitation.protocol_score(weights_file("drlvo", "cpu"), "drlvo", trials=1,
                                      workers=1)
     assert score["errors"] == 1 and score["success"] == 0.5
+
+
+def test_protocol_score_runs_the_trials_of_its_seed(monkeypatch, weights_file):
+    from navkit.learning import imitation
+
+    jobs = []
+
+    def scored(job):
+        jobs.append(job)
+        return [{"outcome": "success", "kind": None, "speed": 0.4, "error": None}]
+
+    monkeypatch.setattr(imitation, "_scored_trial", scored)
+    imitation.protocol_score(weights_file("drlvo", "cpu"), "drlvo", trials=2, workers=1,
+                             seed=123)
+    assert [(j[4], j[5]) for j in jobs] == [(123, 0), (123, 1)]
+    imitation.protocol_score(weights_file("drlvo", "cpu"), "drlvo", trials=1, workers=1)
+    assert jobs[-1][4] == imitation.SELECT_SEED
+
+
+@pytest.mark.slow
+def test_ppo_scores_its_start_on_its_own_selection_trials(monkeypatch, tmp_path, weights_file):
+    """The start is scored again on PPO's selection seeds (not the imitation stages', on
+    which it was chosen as the best round), and by default only the start and the last
+    iteration are scored."""
+    from navkit.learning import ppo
+    from navkit.learning.imitation import SELECT_SEED
+
+    calls = []
+
+    def score(path, kind, trials, workers, goals, seed):
+        calls.append(seed)
+        return {"legs": 1, "success": 0.5, "collision_pedestrian": 0.5,
+                "collision_static": 0.0, "timeout": 0.0, "errors": 0, "speed_mps": 0.3}
+
+    monkeypatch.setattr(ppo, "protocol_score", score)
+    cfg = ppo.PPOConfig(total_steps=700, legs_per_trial=1, trials_per_iter=1, workers=1,
+                        critic_warmup_iters=1, batch_size=64, select_trials=1, select_goals=1)
+    summary = ppo.train_ppo(tmp_path, "drlvo", weights_file("cnn", "cpu"), cfg)
+    assert summary["iterations"] >= 2
+    assert calls == [ppo.PPO_SELECT_SEED] * 2 and ppo.PPO_SELECT_SEED > SELECT_SEED + 1000
+    log = [json.loads(r) for r in (tmp_path / "drlvo" / "log.jsonl").read_text().splitlines()]
+    assert [r["steps"] for r in log if r["event"] == "select"] == [0, summary["steps"]]
