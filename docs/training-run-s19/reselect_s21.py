@@ -12,7 +12,7 @@ from navkit.learning.pipeline import PipelineConfig, ppo_config
 from navkit.learning.weight_files import load_policy
 
 NOTE = ("2026-12-24 (session 21): the drlvo and drl stages' selections were redone by "
-        "/work/s21/reselect.py under the new rule (the start and the last iteration scored on "
+        "docs/training-run-s19/reselect_s21.py under the new rule (the start and the last iteration scored on "
         "PPO's own selection trials, seeds from 21,000,000); their training is session 19's")
 
 
