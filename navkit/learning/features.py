@@ -374,5 +374,4 @@ def flat_from_parts(lidar: np.ndarray, peds: np.ndarray, goal: np.ndarray) -> np
 __all__ = ["CHANNELS", "DEFAULT", "DRLVOFeatures", "FLAT_SIZE", "FeatureConfig", "IMAGE_SIZE",
            "beam_window", "clean_ranges", "drlvo_features", "flat_from_parts", "lidar_rows",
            "pedestrian_cells", "pedestrian_grids", "pool_sectors", "subgoal_feature",
-           "visible_subgoal",
-           "tile_lidar"]
+           "tile_lidar", "visible_subgoal"]
