@@ -1,0 +1,149 @@
+"""Experiment L1 (session 22): a DAgger round whose labels at the learner's critical decisions
+come from lookahead in the true simulation (one step of approximate policy iteration,
+Bertsekas' rollout algorithm), against the same round with the rvo teacher's labels.
+
+The learner drives every leg. At each decision the teacher (rvo on the learner's MHT
+Observation) labels it, as in a DAgger round. At a critical decision (a true pedestrian's
+centre within CRIT_M of the robot's; a random P_BRANCH of them) the running trial is deep-copied once per candidate
+command; each copy holds its candidate for HOLD decisions and then lets the learner drive
+for the rest of HORIZON decisions. The copies share the crowd's random streams (common
+random numbers), so they differ only by the candidate. A copy's score: a counted collision
+-10 (-0.01 per decision it came earlier), the goal +5, else the metres gained towards it.
+The teacher's command is tried first; only when it ends in a contact are the others tried,
+and the best of them becomes the label if it avoids the contact (else the teacher's label
+stays).
+
+Each trial writes two shards with the same features: ``rvo/`` (teacher labels everywhere,
+the control) and ``look/`` (lookahead labels at the branched decisions), and a record of
+the branches. A scratch script, not in the package.
+Usage: lookahead.py OUT TRIALS FIRST [WORKERS [LEGS]]  (session 22: OUT 16 88 2 10)
+"""
+import copy, json, math, sys, time
+from pathlib import Path
+
+import numpy as np
+
+from navkit.contract import Command
+from navkit.eval.protocol import Decision, Trial, resolve_planner
+from navkit.eval.task import leg_seed
+from navkit.learning.demos import DemoBuffer
+from navkit.learning.env import command_to_action
+from navkit.learning.features import FeatureConfig, drlvo_features
+from navkit.learning.imitation import TEACHER, _learner, pool_map, training_trials, trial_task
+
+CRIT_M = 2.0
+HOLD = 10          # decisions (0.5 s at 20 Hz)
+HORIZON = 60       # decisions (3 s)
+P_BRANCH = 0.5
+CANDIDATES = [(0.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.25, 0.8), (0.25, -0.8), (0.5, 0.0)]
+
+
+def shared_memo(trial):
+    return {id(o): o for o in (trial.task, trial.scenario, trial.grid, trial.sim.static_map,
+                               trial.sim.static_index, trial.sim.scenario, trial.sim.grid)}
+
+
+def branch_score(trial, leg, cmd, student):
+    clone = copy.deepcopy(trial, shared_memo(trial))
+    goal = clone.goals[leg % len(clone.goals)]
+    gen = clone.leg_steps(leg, False)
+    obs = next(gen)
+    d0 = math.hypot(*(clone.snap.robot_pose[:2] - goal))
+    try:
+        for k in range(HORIZON):
+            c = Command(*cmd) if k < HOLD else student.act(obs)
+            obs = gen.send(Decision(c, 0.0))
+    except StopIteration as stop:
+        res = stop.value
+        if res.outcome == "success":
+            return 5.0
+        if res.outcome == "collision":
+            return -10.0 - 0.01 * (HORIZON - k)
+        if res.outcome != "timeout":
+            raise RuntimeError(f"branch ended {res.outcome}: {res.error}")
+        return d0 - math.hypot(*(clone.snap.robot_pose[:2] - goal))
+    gen.close()
+    return d0 - math.hypot(*(clone.snap.robot_pose[:2] - goal))
+
+
+def lookahead_trial(job):
+    spec, weights, out = job
+    rvo_path, look_path = Path(out) / "rvo" / f"trial-{spec.seed}.npz", Path(out) / "look" / f"trial-{spec.seed}.npz"
+    rec_path = Path(out) / "branches" / f"trial-{spec.seed}.json"
+    task = trial_task(spec)
+    trial = Trial(task)
+    teacher = resolve_planner(TEACHER)()
+    student = _learner(weights)
+    fcfg = FeatureConfig()
+    buf_t, buf_l = DemoBuffer(), DemoBuffer()
+    rng = np.random.default_rng([spec.seed, 7])
+    branches, outcomes = [], []
+    t0 = time.perf_counter()
+    restarted = False
+    for leg in range(spec.goals):
+        goal = trial.goals[leg % len(trial.goals)].copy()
+        seed = leg_seed(trial.seq, leg)
+        teacher.reset(trial.spec, goal, seed=seed)
+        student.reset(trial.spec, goal, seed=seed)
+        buf_t.current_episode = buf_l.current_episode = leg
+        gen = trial.leg_steps(leg, restarted)
+        obs = next(gen)
+        try:
+            while True:
+                lab = teacher.act(obs)
+                a = student.act(obs)
+                snap = trial.snap
+                look = (lab.v, lab.w)
+                if len(snap.ped_positions):
+                    near = float(np.hypot(*(snap.ped_positions - snap.robot_pose[:2]).T).min())
+                else:
+                    near = math.inf
+                if near < CRIT_M and rng.random() < P_BRANCH:
+                    scores = [branch_score(trial, leg, (lab.v, lab.w), student)]
+                    cands = [(lab.v, lab.w)]
+                    if scores[0] <= -5.0:  # the teacher's command ends in a contact
+                        cands += [(a.v, a.w)] + CANDIDATES
+                        scores += [branch_score(trial, leg, c, student) for c in cands[1:]]
+                        best = int(np.argmax(scores))
+                        if scores[best] > -5.0:
+                            look = cands[best]
+                    branches.append({"index": len(buf_t), "leg": leg, "step": int(snap.step),
+                                     "near": near,
+                                     "scores": [round(s, 3) for s in scores],
+                                     "relabelled": look != (lab.v, lab.w)})
+                f = drlvo_features(obs, fcfg)
+                buf_t.add(f, command_to_action(lab.v, lab.w, 0.5, 2.0))
+                buf_l.add(f, command_to_action(look[0], look[1], 0.5, 2.0))
+                obs = gen.send(Decision(a, 0.0))
+        except StopIteration as stop:
+            res = stop.value
+        outcomes.append(res.outcome)
+        restarted = res.outcome != "success"
+        if restarted and leg < spec.goals - 1:
+            trial.restart(leg)
+    for buf, p in ((buf_t, rvo_path), (buf_l, look_path)):
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = str(p) + ".tmp.npz"
+        np.savez(tmp, **buf.arrays())
+        Path(tmp).replace(p)
+    rec = {"spec": [spec.world, spec.peds, spec.goals, spec.seed], "outcomes": outcomes,
+           "samples": len(buf_t), "branches": branches, "wall_s": time.perf_counter() - t0}
+    rec_path.parent.mkdir(parents=True, exist_ok=True)
+    rec_path.write_text(json.dumps(rec))
+    return {"seed": spec.seed, "samples": len(buf_t), "branched": len(branches),
+            "relabelled": sum(b["relabelled"] for b in branches),
+            "success": float(np.mean([o == "success" for o in outcomes])),
+            "wall_s": rec["wall_s"]}
+
+
+if __name__ == "__main__":
+    out = Path(sys.argv[1])
+    count, first = int(sys.argv[2]), int(sys.argv[3])
+    workers = int(sys.argv[4]) if len(sys.argv) > 4 else 2
+    goals = int(sys.argv[5]) if len(sys.argv) > 5 else 10
+    weights = "/work/s19/run3/dagger/best.pt"
+    specs = training_trials(count, first, goals)
+    done = {p.stem for p in (out / "branches").glob("*.json")} if (out / "branches").exists() else set()
+    jobs = [(s, weights, str(out)) for s in specs if f"trial-{s.seed}" not in done]
+    print(f"{len(jobs)} trials to run", flush=True)
+    pool_map(lookahead_trial, jobs, workers, lambda r: print(json.dumps(r), flush=True), 4)
