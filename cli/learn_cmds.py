@@ -95,6 +95,13 @@ _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
                                   "pedestrians, the learner driving")
 
 
+_LOOKAHEAD_ROUNDS = typer.Option(None, "--lookahead-rounds", min=0,
+                                 help="DAgger rounds after those whose labels at the "
+                                      "learner's critical decisions come from lookahead in "
+                                      "the simulation, the learner driving (default: the "
+                                      "pipeline's)")
+
+
 _TEACHER_VIEW = typer.Option("mht", "--teacher-view",
                              help="what the rvo teacher reads: mht (the learner's tracks) | "
                                   "ground-truth (the true pedestrians) | tracked-truth (the "
@@ -163,6 +170,7 @@ def train_cnn_cmd(out: Path = _OUT, epochs: int = typer.Option(6, "--epochs", mi
 @train_app.command("dagger")
 def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds", min=1),
                      crowd_rounds: int = _CROWD_ROUNDS,
+                     lookahead_rounds: int | None = _LOOKAHEAD_ROUNDS,
                      trials: int = typer.Option(16, "--trials", min=1,
                                                 help="learner-driven trials per round"),
                      teacher_view: str = _TEACHER_VIEW, crossings: float = _CROSSINGS,
@@ -172,6 +180,7 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds",
 
     res = _stage(lambda p: stage_dagger(out, _imitation(workers, dagger_rounds=rounds,
                                                         dagger_crowd_rounds=crowd_rounds,
+                                                        lookahead_rounds=lookahead_rounds,
                                                         dagger_trials=trials,
                                                         teacher_view=teacher_view,
                                                         crossings=crossings), p))
@@ -275,6 +284,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
               demo_trials: int = typer.Option(24, "--demo-trials", min=1),
               dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
               crowd_rounds: int = _CROWD_ROUNDS,
+              lookahead_rounds: int | None = _LOOKAHEAD_ROUNDS,
               teacher_view: str = _TEACHER_VIEW,
               crossings: float = _CROSSINGS,
               stop_weight: float | None = _STOP_WEIGHT,
@@ -290,6 +300,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
                                               dagger_rounds=dagger_rounds,
                                               dagger_crowd_rounds=crowd_rounds,
+                                              lookahead_rounds=lookahead_rounds,
                                               teacher_view=teacher_view,
                                               crossings=crossings, network=network,
                                               stop_weight=stop_weight),

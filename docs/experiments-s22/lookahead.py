@@ -4,21 +4,27 @@ Bertsekas' rollout algorithm), against the same round with the rvo teacher's lab
 
 The learner drives every leg. At each decision the teacher (rvo on the learner's MHT
 Observation) labels it, as in a DAgger round. At a critical decision (a true pedestrian's
-centre within CRIT_M of the robot's; a random P_BRANCH of them) the running trial is deep-copied once per candidate
-command; each copy holds its candidate for HOLD decisions and then lets the learner drive
-for the rest of HORIZON decisions. The copies share the crowd's random streams (common
-random numbers), so they differ only by the candidate. A copy's score: a counted collision
--10 (-0.01 per decision it came earlier), the goal +5, else the metres gained towards it.
-The teacher's command is tried first; only when it ends in a contact are the others tried,
-and the best of them becomes the label if it avoids the contact (else the teacher's label
-stays).
+centre within CRIT_M of the robot's; a random share p_branch of them) the running trial is
+deep-copied once per candidate command; each copy holds its candidate for HOLD decisions and
+then lets the learner drive for the rest of HORIZON decisions. The copies share the crowd's
+random streams (common random numbers), so they differ only by the candidate. A copy's
+score: a counted collision -10 (-0.01 per decision it came earlier), the goal +5, else the
+metres gained towards it. The teacher's command is tried first; only when it ends in a
+contact are the others tried, and the best of them becomes the label if it avoids the
+contact (else the teacher's label stays).
 
 Each trial writes two shards with the same features: ``rvo/`` (teacher labels everywhere,
 the control) and ``look/`` (lookahead labels at the branched decisions), and a record of
 the branches. A scratch script, not in the package.
-Usage: lookahead.py OUT TRIALS FIRST [WORKERS [LEGS]]  (session 22: OUT 16 88 2 10)
+Usage: lookahead.py OUT TRIALS FIRST [WORKERS [LEGS]] [--learner WEIGHTS] [--p-branch P]
+(session 22: OUT 16 88 2 10, the learner /work/s19/run3/dagger/best.pt; session 23's second
+round: --learner the first round's fit and FIRST 104, the trials of a sixth DAgger round)
 """
-import copy, json, math, sys, time
+import argparse
+import copy
+import json
+import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -29,12 +35,17 @@ from navkit.eval.task import leg_seed
 from navkit.learning.demos import DemoBuffer
 from navkit.learning.env import command_to_action
 from navkit.learning.features import FeatureConfig, drlvo_features
-from navkit.learning.imitation import TEACHER, _learner, pool_map, training_trials, trial_task
+from navkit.learning.imitation import (
+    TEACHER,
+    learner_planner,
+    pool_map,
+    training_trials,
+    trial_task,
+)
 
 CRIT_M = 2.0
 HOLD = 10          # decisions (0.5 s at 20 Hz)
 HORIZON = 60       # decisions (3 s)
-P_BRANCH = 0.5
 CANDIDATES = [(0.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.25, 0.8), (0.25, -0.8), (0.5, 0.0)]
 
 
@@ -60,20 +71,21 @@ def branch_score(trial, leg, cmd, student):
         if res.outcome == "collision":
             return -10.0 - 0.01 * (HORIZON - k)
         if res.outcome != "timeout":
-            raise RuntimeError(f"branch ended {res.outcome}: {res.error}")
+            raise RuntimeError(f"branch ended {res.outcome}: {res.error}") from None
         return d0 - math.hypot(*(clone.snap.robot_pose[:2] - goal))
     gen.close()
     return d0 - math.hypot(*(clone.snap.robot_pose[:2] - goal))
 
 
 def lookahead_trial(job):
-    spec, weights, out = job
-    rvo_path, look_path = Path(out) / "rvo" / f"trial-{spec.seed}.npz", Path(out) / "look" / f"trial-{spec.seed}.npz"
+    spec, weights, out, p_branch = job
+    rvo_path = Path(out) / "rvo" / f"trial-{spec.seed}.npz"
+    look_path = Path(out) / "look" / f"trial-{spec.seed}.npz"
     rec_path = Path(out) / "branches" / f"trial-{spec.seed}.json"
     task = trial_task(spec)
     trial = Trial(task)
     teacher = resolve_planner(TEACHER)()
-    student = _learner(weights)
+    student = learner_planner(weights)
     fcfg = FeatureConfig()
     buf_t, buf_l = DemoBuffer(), DemoBuffer()
     rng = np.random.default_rng([spec.seed, 7])
@@ -98,7 +110,7 @@ def lookahead_trial(job):
                     near = float(np.hypot(*(snap.ped_positions - snap.robot_pose[:2]).T).min())
                 else:
                     near = math.inf
-                if near < CRIT_M and rng.random() < P_BRANCH:
+                if near < CRIT_M and rng.random() < p_branch:
                     scores = [branch_score(trial, leg, (lab.v, lab.w), student)]
                     cands = [(lab.v, lab.w)]
                     if scores[0] <= -5.0:  # the teacher's command ends in a contact
@@ -137,13 +149,19 @@ def lookahead_trial(job):
 
 
 if __name__ == "__main__":
-    out = Path(sys.argv[1])
-    count, first = int(sys.argv[2]), int(sys.argv[3])
-    workers = int(sys.argv[4]) if len(sys.argv) > 4 else 2
-    goals = int(sys.argv[5]) if len(sys.argv) > 5 else 10
-    weights = "/work/s19/run3/dagger/best.pt"
-    specs = training_trials(count, first, goals)
-    done = {p.stem for p in (out / "branches").glob("*.json")} if (out / "branches").exists() else set()
-    jobs = [(s, weights, str(out)) for s in specs if f"trial-{s.seed}" not in done]
+    ap = argparse.ArgumentParser()
+    ap.add_argument("out", type=Path)
+    ap.add_argument("count", type=int)
+    ap.add_argument("first", type=int)
+    ap.add_argument("workers", type=int, nargs="?", default=2)
+    ap.add_argument("goals", type=int, nargs="?", default=10)
+    ap.add_argument("--learner", default="/work/s19/run3/dagger/best.pt")
+    ap.add_argument("--p-branch", type=float, default=0.5)
+    a = ap.parse_args()
+    out = a.out
+    specs = training_trials(a.count, a.first, a.goals)
+    done = {p.stem for p in (out / "branches").glob("*.json")}
+    jobs = [(s, a.learner, str(out), a.p_branch) for s in specs
+            if f"trial-{s.seed}" not in done]
     print(f"{len(jobs)} trials to run", flush=True)
-    pool_map(lookahead_trial, jobs, workers, lambda r: print(json.dumps(r), flush=True), 4)
+    pool_map(lookahead_trial, jobs, a.workers, lambda r: print(json.dumps(r), flush=True), 4)

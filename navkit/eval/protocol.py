@@ -37,6 +37,7 @@ ends and the results :mod:`navkit.eval.outcomes`.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import numbers
@@ -264,6 +265,20 @@ class Trial:
         self.perception.reset()
         self.perception.update(self.snap)
 
+    def fork(self) -> Trial:
+        """An independent copy of the running trial: its simulation, perception, scan
+        history and random streams, so that under the same commands it repeats this trial's
+        future exactly (common random numbers); it shares only the parts that never change
+        (the task, the scenario, the static map and its grid) and has no observer. A new
+        :meth:`leg_steps` on it drives on from the current state; the lookahead labels of
+        :mod:`navkit.learning.lookahead` branch the trial this way."""
+        sim = self.sim
+        shared = (self.task, self.scenario, self.grid, self.observer, sim.static_map,
+                  sim.static_index, sim.scenario, sim.grid)
+        clone = copy.deepcopy(self, {id(o): o for o in shared})
+        clone.observer = None
+        return clone
+
     def truth_observation(self, obs: Observation) -> Observation:
         """``obs`` with the true pedestrians of the current snapshot as its tracks (what
         ground-truth perception gives, fresh at this decision; robot frame by odometry). For
@@ -464,14 +479,17 @@ class Trial:
 
 def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None,
               observer: Observer | None = None, stop_after_leg: int | None = None,
-              planner: Any = None, truth_to: TruthSink | None = None) -> TrialResult:
+              planner: Any = None, truth_to: TruthSink | None = None,
+              trial_to: Callable[[Trial], None] | None = None) -> TrialResult:
     """Run one trial; ``on_leg`` is called with each leg as soon as it ends.
 
     ``planner``: an already constructed planner to drive the trial instead of one built from
     the configuration (the training stages drive protocol trials with a recording planner);
     it is not closed at the end. ``truth_to``: called before each decision with the
     Observation under ground-truth perception (:meth:`Trial.truth_observation`), for a
-    training teacher with privileged pedestrians.
+    training teacher with privileged pedestrians. ``trial_to``: called once with the running
+    :class:`Trial` before its first leg, for a training labeller that forks it
+    (:meth:`Trial.fork`); a planner under evaluation never sees it.
 
     Planner errors fail single legs. An error of the simulation itself (a bug, not the
     planner's doing) ends the trial: its remaining legs are returned ``aborted`` and the
@@ -484,6 +502,8 @@ def run_trial(task: TrialTask, on_leg: Callable[[LegResult], None] | None = None
     given = planner is not None
     try:
         trial = Trial(task, observer)
+        if trial_to is not None:
+            trial_to(trial)
         construct_error = None
         if not given:
             cls = resolve_planner(cfg.planner, task.planner_source)

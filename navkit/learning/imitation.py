@@ -318,7 +318,7 @@ class LabellingPlanner(Planner):
             self._record(seen, self.labels.label(seen, seen_truth))
 
 
-def _learner(weights: str | None) -> Planner | None:
+def learner_planner(weights: str | None) -> Planner | None:
     """The learned planner of a weight file (of the kind the file was trained as)."""
     if weights is None:
         return None
@@ -337,7 +337,7 @@ def labelled_trial(job: tuple[TrialSpec, str | None, float, str],
     from navkit.eval.protocol import resolve_planner, run_trial
 
     spec, learner_weights, beta, out = job
-    rec = LabellingPlanner(resolve_planner(TEACHER)(), _learner(learner_weights), beta,
+    rec = LabellingPlanner(resolve_planner(TEACHER)(), learner_planner(learner_weights), beta,
                            seed=spec.seed, teacher_view=teacher_view, crossings=crossings)
     result = run_trial(trial_task(spec), planner=rec, truth_to=rec.labels.truth_to)
     return write_shard(rec, result, spec, out)
@@ -630,7 +630,8 @@ __all__ = ["FitConfig", "LabellingPlanner", "SCAN_HIT_M", "SELECT_SEED", "STOP_L
            "TEACHER", "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_NETWORK", "TRAIN_SEED",
            "TRAIN_WORLDS",
            "TeacherLabels", "TrialSpec", "append_log", "better", "check_teacher_view",
-           "collect", "fit_policy", "label_weights", "labelled_trial", "load_state",
+           "collect", "fit_policy", "label_weights", "labelled_trial", "learner_planner",
+           "load_state",
            "no_progress", "pool_map", "protocol_score", "random_goal_sequence",
            "sensed_truth", "shard_files", "tracked_truth", "training_trials", "trial_task",
            "weighted_mse", "write_shard"]

@@ -8,7 +8,9 @@ is skipped, one that was interrupted continues from its files):
 2. ``cnn``: the supervised CNN baseline (Xie, Xin & Dames, IROS 2021), the network regressed on
    the demonstrations; the epoch kept is the best on the selection trials;
 3. ``dagger``: DAgger rounds from the CNN: the learner drives, the teacher labels, the
-   learner is refitted on everything; the round kept is the best on the selection trials;
+   learner is refitted on everything; then rounds whose labels at the learner's critical
+   decisions come from lookahead in the simulation (:mod:`navkit.learning.lookahead`); the
+   round kept is the best on the selection trials;
 4. ``drlvo`` / ``drl``: PPO on the paper's reward (with / without r_d) from the DAgger policy
    (:mod:`navkit.learning.ppo`), with a decaying imitation term toward the teacher's labels;
 5. ``a1-rd`` / ``a1-rc``: PPO from scratch for the A1 baselines (:mod:`navkit.learning.a1`),
@@ -49,6 +51,7 @@ from navkit.learning.imitation import (
     shard_files,
     training_trials,
 )
+from navkit.learning.lookahead import LookaheadConfig, lookahead_trial
 
 if TYPE_CHECKING:
     from navkit.learning.ppo import PPOConfig
@@ -75,6 +78,12 @@ class ImitationConfig:
     """rounds after those, every trial in the lobby with a crowd drawn from ``dagger_crowd``
     (where the learner's collisions are), the learner driving every leg"""
     dagger_crowd: tuple[int, int] = (25, 55)
+    lookahead_rounds: int = 0
+    """rounds after those, in the training worlds with the learner driving every leg, whose
+    labels at the learner's critical decisions come from lookahead in the simulation
+    (:mod:`navkit.learning.lookahead`)"""
+    lookahead: LookaheadConfig = field(default_factory=LookaheadConfig)
+    """how the lookahead rounds label"""
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
     teacher_view: str = "mht"
@@ -123,10 +132,15 @@ def _score(stage: Path, weights: Path, kind: str, cfg: ImitationConfig,
     return cache[label]
 
 
-def _labeller(cfg: ImitationConfig) -> Callable[[Any], dict[str, Any]]:
-    """The collection worker of the imitation stages, its teacher reading
-    ``cfg.teacher_view`` (checked here, before any worker starts)."""
+def _labeller(cfg: ImitationConfig, lookahead: bool = False
+              ) -> Callable[[Any], dict[str, Any]]:
+    """The collection worker of the imitation stages (of a lookahead round with
+    ``lookahead``), its teacher reading ``cfg.teacher_view`` (checked here, before any
+    worker starts)."""
     check_teacher_view(cfg.teacher_view)
+    if lookahead:
+        return functools.partial(lookahead_trial, cfg=cfg.lookahead,
+                                 teacher_view=cfg.teacher_view)
     return functools.partial(labelled_trial, teacher_view=cfg.teacher_view,
                              crossings=cfg.crossings)
 
@@ -206,13 +220,15 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
     cnn_fit = (_summary(out / "cnn") or {}).get("config", {})
     network = cnn_fit.get("network", cfg.network)
     stop_weight = cnn_fit.get("stop_weight", cfg.stop_weight)
-    for r in range(1, cfg.dagger_rounds + cfg.dagger_crowd_rounds + 1):
+    plain = cfg.dagger_rounds + cfg.dagger_crowd_rounds
+    for r in range(1, plain + cfg.lookahead_rounds + 1):
         rdir = stage / f"round-{r}"
-        crowd = {"lobby": cfg.dagger_crowd} if r > cfg.dagger_rounds else None
+        lookahead = r > plain
+        crowd = ({"lobby": cfg.dagger_crowd} if cfg.dagger_rounds < r <= plain else None)
         trials = training_trials(cfg.dagger_trials, first + (r - 1) * cfg.dagger_trials,
                                  cfg.legs_per_trial, worlds=crowd)
         beta = (cfg.dagger_betas[r - 1] if r - 1 < len(cfg.dagger_betas) and crowd is None
-                else 0.0)
+                and not lookahead else 0.0)
         if len(state["rounds"]) >= r:
             files += shard_files(rdir / "data")
             continue
@@ -221,7 +237,8 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         if not learner.exists():
             shutil.copyfile(stage / "best.pt", learner)
         meta = collect(rdir / "data", trials, str(learner), beta, cfg.workers, progress,
-                       f"dagger round {r} (trials)", worker=_labeller(cfg))
+                       f"dagger round {r}{' (lookahead)' if lookahead else ''} (trials)",
+                       worker=_labeller(cfg, lookahead))
         files += shard_files(rdir / "data")
         fit = FitConfig(network=network, epochs=cfg.dagger_epochs, lr=cfg.dagger_lr,
                         lr_final=cfg.dagger_lr * 0.1, seed=cfg.seed + r,
@@ -241,6 +258,9 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
                "teacher_success_collecting": meta["teacher_success"],
                "val_mse": fitted["epochs"][-1]["val_mse"], "score": s, "kept": kept,
                "wall_s": wall0 + time.perf_counter() - t0}
+        if lookahead:
+            rec["lookahead"] = {k: sum(sh.get(k, 0) for sh in meta["shards"].values())
+                                for k in ("branched", "teacher_contacts", "relabelled")}
         state["rounds"].append(rec)
         state["wall_s"] = rec["wall_s"]
         state_path.write_text(json.dumps(state, indent=1))

@@ -12,10 +12,13 @@ pytest.importorskip("torch")
 
 
 def _tiny(workers: int = 1):
+    from navkit.learning.lookahead import LookaheadConfig
     from navkit.learning.pipeline import ImitationConfig, PipelineConfig
 
     imitation = ImitationConfig(demo_trials=2, legs_per_trial=2, cnn_epochs=1,
                                 cnn_select_epochs=(1,), dagger_rounds=1, dagger_crowd_rounds=1,
+                                lookahead_rounds=1,
+                                lookahead=LookaheadConfig(hold_s=0.25, horizon_s=0.5),
                                 dagger_trials=2,
                                 dagger_epochs=1, select_trials=1, select_goals=2,
                                 workers=workers)
@@ -41,7 +44,12 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     assert cnn["wall_s"] == pytest.approx(cnn["fit_wall_s"] + cnn["scoring_wall_s"])
     dagger = json.loads((out / "dagger" / "summary.json").read_text())
     assert dagger["rounds"][0]["samples_total"] > demos["samples"]  # the learner's states
-    assert [r["round"] for r in dagger["rounds"]] == [1, 2]
+    assert [r["round"] for r in dagger["rounds"]] == [1, 2, 3]
+    look = json.loads((out / "dagger" / "round-3" / "data" / "collect.json").read_text())
+    assert look["teacher_legs"] == 0  # the lookahead round: the learner drives every leg
+    counts = dagger["rounds"][2]["lookahead"]
+    assert counts["branched"] >= counts["teacher_contacts"] >= counts["relabelled"] >= 0
+    assert counts["branched"] == sum(s["branched"] for s in look["shards"].values())
     crowd = json.loads((out / "dagger" / "round-2" / "data" / "collect.json").read_text())
     lo, hi = _tiny().imitation.dagger_crowd
     assert all(s["world"] == "lobby" and lo <= s["peds"] <= hi
