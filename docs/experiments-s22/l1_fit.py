@@ -4,6 +4,7 @@ policy), on the new round's ``look`` or ``rvo`` shards of lookahead.py. The bran
 decisions whose label the lookahead changed are repeated REPEAT times in both variants (the
 same rows; only their labels differ), so the two fits see the same samples.
 Usage: l1_fit.py COLLECT_DIR VARIANT REPEAT OUT [--run RUN] [--init WEIGHTS] [--more DIR ...]
+[--seed SEED]
 (session 23: --run its regenerated run; a second lookahead round adds --more the first
 round's COLLECT_DIR, whose rows are repeated alike, and --init the first round's fit)"""
 import argparse
@@ -55,6 +56,8 @@ if __name__ == "__main__":
     ap.add_argument("--run", type=Path, default=Path("/work/s19/run3"))
     ap.add_argument("--init", type=Path, default=None, help="default: RUN/dagger/best.pt")
     ap.add_argument("--more", type=Path, nargs="*", default=[])
+    ap.add_argument("--seed", type=int, default=5, help="the fit's seed (its batches and "
+                    "validation split)")
     a = ap.parse_args()
     shards = a.out / "shards"
     shards.mkdir(parents=True, exist_ok=True)
@@ -67,7 +70,7 @@ if __name__ == "__main__":
     for r in range(1, 5):
         files += shard_files(a.run / "dagger" / f"round-{r}" / "data")
     cnn = json.loads((a.run / "cnn" / "summary.json").read_text())["config"]
-    fit = FitConfig(network=cnn["network"], epochs=1, lr=5e-4, lr_final=5e-5, seed=5,
+    fit = FitConfig(network=cnn["network"], epochs=1, lr=5e-4, lr_final=5e-5, seed=a.seed,
                     stop_weight=cnn["stop_weight"])
     print(f"{a.variant}: {len(new)} new shards, {relabelled} relabelled rows x{a.repeat}, "
           f"{len(files)} old shards", flush=True)

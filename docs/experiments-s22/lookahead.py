@@ -21,7 +21,6 @@ Usage: lookahead.py OUT TRIALS FIRST [WORKERS [LEGS]] [--learner WEIGHTS] [--p-b
 round: --learner the first round's fit and FIRST 104, the trials of a sixth DAgger round)
 """
 import argparse
-import copy
 import json
 import math
 import time
@@ -29,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from navkit.contract import Command
 from navkit.eval.protocol import Decision, Trial, resolve_planner
 from navkit.eval.task import leg_seed
 from navkit.learning.demos import DemoBuffer
@@ -42,39 +40,18 @@ from navkit.learning.imitation import (
     training_trials,
     trial_task,
 )
+from navkit.learning.lookahead import LookaheadConfig
+from navkit.learning.lookahead import branch_score as fork_score
 
 CRIT_M = 2.0
-HOLD = 10          # decisions (0.5 s at 20 Hz)
-HORIZON = 60       # decisions (3 s)
-CANDIDATES = [(0.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.25, 0.8), (0.25, -0.8), (0.5, 0.0)]
-
-
-def shared_memo(trial):
-    return {id(o): o for o in (trial.task, trial.scenario, trial.grid, trial.sim.static_map,
-                               trial.sim.static_index, trial.sim.scenario, trial.sim.grid)}
+# the fork and its score are navkit.learning.lookahead's since session 23 (the same shards as
+# this script's own copy of them wrote in session 22, checked on trial 88)
+FORK = LookaheadConfig(near_m=CRIT_M, hold_s=0.5, horizon_s=3.0)
+CANDIDATES = list(FORK.candidates)
 
 
 def branch_score(trial, leg, cmd, student):
-    clone = copy.deepcopy(trial, shared_memo(trial))
-    goal = clone.goals[leg % len(clone.goals)]
-    gen = clone.leg_steps(leg, False)
-    obs = next(gen)
-    d0 = math.hypot(*(clone.snap.robot_pose[:2] - goal))
-    try:
-        for k in range(HORIZON):
-            c = Command(*cmd) if k < HOLD else student.act(obs)
-            obs = gen.send(Decision(c, 0.0))
-    except StopIteration as stop:
-        res = stop.value
-        if res.outcome == "success":
-            return 5.0
-        if res.outcome == "collision":
-            return -10.0 - 0.01 * (HORIZON - k)
-        if res.outcome != "timeout":
-            raise RuntimeError(f"branch ended {res.outcome}: {res.error}") from None
-        return d0 - math.hypot(*(clone.snap.robot_pose[:2] - goal))
-    gen.close()
-    return d0 - math.hypot(*(clone.snap.robot_pose[:2] - goal))
+    return fork_score(trial, leg, cmd, student, FORK)
 
 
 def lookahead_trial(job):

@@ -3,10 +3,6 @@ branch (3 s). A training trial (88) is driven 2 s at 0.3 m/s; then three copies 
 still for 3 s: two on the trial's own random stream ("crowd", common random numbers) and one
 on a re-seeded stream. Prints the pedestrians' position differences [m] between the copies.
 Usage: crowd_noise.py"""
-import copy
-import sys
-from pathlib import Path
-
 import numpy as np
 
 from navkit.contract import Command
@@ -14,14 +10,11 @@ from navkit.eval.protocol import Decision, Trial
 from navkit.learning.imitation import training_trials, trial_task
 from navkit.sim.seeding import named_stream
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments-s22"))
-from lookahead import shared_memo  # noqa: E402
-
 
 def stand_still(trial, draw, decisions=60):
     """A copy of ``trial`` after ``decisions`` standing still, its crowd noise re-seeded
     unless ``draw`` is 0; the pedestrians' positions (n, 2) [m]."""
-    clone = copy.deepcopy(trial, shared_memo(trial))
+    clone = trial.fork()
     if draw:
         key = np.random.SeedSequence([trial.sim.seed.entropy, int(trial.snap.step), draw])
         clone.sim.rng("crowd").bit_generator.state = named_stream(key, "crowd").bit_generator.state
