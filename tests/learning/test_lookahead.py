@@ -9,9 +9,6 @@ from navkit.contract import Command
 from navkit.eval.protocol import Decision, Trial, run_trial
 from navkit.learning.imitation import TrialSpec, trial_task
 from navkit.learning.lookahead import (
-    CONTACT_SCORE,
-    GOAL_SCORE,
-    LOST,
     LookaheadConfig,
     LookaheadLabelling,
     branch_score,
@@ -65,15 +62,14 @@ def test_a_fork_repeats_the_trials_future_and_leaves_the_trial_alone():
     np.testing.assert_array_equal(trial.snap.ped_positions, a.snap.ped_positions)
 
 
-def test_a_branch_scores_contacts_below_lost_and_progress_in_metres():
+def test_a_branch_scores_the_metres_gained_towards_the_goal():
     trial = _trial(peds=0)
     cfg = LookaheadConfig(hold_s=0.5, horizon_s=1.0)
     # no pedestrians: standing still gains nothing, driving gains what it drove
     assert branch_score(trial, 0, (0.0, 0.0), _Straight(), LookaheadConfig(
         hold_s=1.0, horizon_s=1.0)) == pytest.approx(0.0, abs=1e-9)
     gained = branch_score(trial, 0, (0.5, 0.0), _Straight(), cfg)
-    assert LOST < gained <= 0.5 * 1.0 + 1e-6
-    assert CONTACT_SCORE < LOST < 0.0 < GOAL_SCORE
+    assert 0.0 < gained <= 0.5 * 1.0 + 1e-6  # at most 0.5 m/s for 1 s
 
 
 def test_a_lookahead_config_refuses_a_hold_longer_than_its_horizon():
