@@ -167,11 +167,18 @@ class LookaheadLabelling(LabellingPlanner):
         if branch_score(self.trial, leg, (label.v, label.w), self.learner, cfg) > LOST:
             return None
         self.teacher_contacts += 1
-        named = [("learner", (drive.v, drive.w))] + [
-            (f"{v:g},{w:g}", (v, w)) for v, w in cfg.candidates]
+        # each distinct command is forked once: a fork is a deterministic function of it,
+        # and the teacher's own has just ended in a contact
+        tried = {(label.v, label.w)}
+        named = []
+        for name, c in [("learner", (drive.v, drive.w))] + [
+                (f"{v:g},{w:g}", (v, w)) for v, w in cfg.candidates]:
+            if c not in tried:
+                tried.add(c)
+                named.append((name, c))
         scores = [branch_score(self.trial, leg, c, self.learner, cfg) for _, c in named]
-        best = int(np.argmax(scores))
-        if scores[best] <= LOST:
+        best = int(np.argmax(scores)) if scores else 0
+        if not scores or scores[best] <= LOST:
             return None
         self.relabelled += 1
         self.chosen[named[best][0]] = self.chosen.get(named[best][0], 0) + 1

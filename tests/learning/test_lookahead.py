@@ -27,7 +27,7 @@ class _Counting(LookaheadLabelling):
     decisions = 0
 
     def act(self, obs):
-        type(self).decisions += 1
+        self.decisions += 1
         return super().act(obs)
 
 
@@ -85,7 +85,6 @@ def test_lookahead_labels_replace_a_teachers_command_that_ends_in_a_contact():
     the teacher's command ends in a contact and a candidate avoids it, the candidate is the
     label, recorded ``repeat`` times; everywhere else the teacher's label, once."""
     cfg = LookaheadConfig(hold_s=1.0, horizon_s=1.0, repeat=3)
-    _Counting.decisions = 0
     rec = _Counting(_Straight(), _Straight(), seed=0, cfg=cfg)
     result = run_trial(trial_task(TrialSpec("lobby", 35, 1, 6)), planner=rec,
                        trial_to=rec.attach)
@@ -93,7 +92,7 @@ def test_lookahead_labels_replace_a_teachers_command_that_ends_in_a_contact():
     assert result.legs[0].outcome == "collision"  # straight on, the learner meets someone
     assert rec.branched > 0 and rec.relabelled > 0
     assert rec.teacher_contacts >= rec.relabelled == sum(rec.chosen.values())
-    assert len(rec.buffer) == _Counting.decisions + (cfg.repeat - 1) * rec.relabelled
+    assert len(rec.buffer) == rec.decisions + (cfg.repeat - 1) * rec.relabelled
     actions = rec.buffer.arrays()["action"]
     teacher = np.array([1.0, 0.0], dtype=np.float32)  # 0.5 m/s straight on, normalised
     relabelled = ~np.all(actions == teacher, axis=1)
