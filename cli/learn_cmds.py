@@ -90,6 +90,15 @@ _NETWORK = typer.Option(TRAIN_NETWORK, "--network",
                         help="cpu | cpu-near | cpu-set | compact | paper (paper: a GPU network)")
 
 
+_DEMO_TRIALS = typer.Option(None, "--trials", min=1,
+                            help="teacher-driven trials (default: the pipeline's)")
+
+
+_DAGGER_TRIALS = typer.Option(None, "--trials", min=1,
+                              help="learner-driven trials per DAgger round (default: the "
+                                   "pipeline's)")
+
+
 _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
                              help="DAgger rounds after --rounds in the lobby at 25-55 "
                                   "pedestrians, the learner driving")
@@ -141,7 +150,7 @@ def _best_line(name: str, res: dict[str, Any], out: Path) -> str:
 
 
 @train_app.command("demos")
-def train_demos(out: Path = _OUT, trials: int = typer.Option(24, "--trials", min=1),
+def train_demos(out: Path = _OUT, trials: int | None = _DEMO_TRIALS,
                 teacher_view: str = _TEACHER_VIEW, crossings: float = _CROSSINGS,
                 workers: int = _WORKERS) -> None:
     """The teacher (rvo) drives labelled protocol trials in the training worlds."""
@@ -168,11 +177,11 @@ def train_cnn_cmd(out: Path = _OUT, epochs: int = typer.Option(6, "--epochs", mi
 
 
 @train_app.command("dagger")
-def train_dagger_cmd(out: Path = _OUT, rounds: int = typer.Option(4, "--rounds", min=1),
+def train_dagger_cmd(out: Path = _OUT, rounds: int | None = typer.Option(
+                         None, "--rounds", min=1, help="plain rounds (default: the pipeline's)"),
                      crowd_rounds: int = _CROWD_ROUNDS,
                      lookahead_rounds: int | None = _LOOKAHEAD_ROUNDS,
-                     trials: int = typer.Option(16, "--trials", min=1,
-                                                help="learner-driven trials per round"),
+                     trials: int | None = _DAGGER_TRIALS,
                      teacher_view: str = _TEACHER_VIEW, crossings: float = _CROSSINGS,
                      workers: int = _WORKERS) -> None:
     """DAgger rounds from the CNN in --out: the learner drives, the teacher labels."""
@@ -281,8 +290,16 @@ def train_ship(out: Path = _OUT,
 
 @train_app.command("all")
 def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK,
-              demo_trials: int = typer.Option(24, "--demo-trials", min=1),
-              dagger_rounds: int = typer.Option(4, "--dagger-rounds", min=0),
+              demo_trials: int | None = typer.Option(None, "--demo-trials", min=1,
+                                                     help="demonstration trials (default: "
+                                                          "the pipeline's)"),
+              dagger_rounds: int | None = typer.Option(None, "--dagger-rounds", min=0,
+                                                       help="plain DAgger rounds (default: "
+                                                            "the pipeline's)"),
+              dagger_trials: int | None = typer.Option(None, "--dagger-trials", min=1,
+                                                       help="learner-driven trials per "
+                                                            "DAgger round (default: the "
+                                                            "pipeline's)"),
               crowd_rounds: int = _CROWD_ROUNDS,
               lookahead_rounds: int | None = _LOOKAHEAD_ROUNDS,
               teacher_view: str = _TEACHER_VIEW,
@@ -299,6 +316,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
 
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
                                               dagger_rounds=dagger_rounds,
+                                              dagger_trials=dagger_trials,
                                               dagger_crowd_rounds=crowd_rounds,
                                               lookahead_rounds=lookahead_rounds,
                                               teacher_view=teacher_view,

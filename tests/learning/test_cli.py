@@ -27,6 +27,26 @@ def test_train_defaults_are_the_pipelines():
     assert learn_cmds.TRAIN_NETWORK == TRAIN_NETWORK == ImitationConfig().network
 
 
+def test_train_all_sizes_default_to_the_pipelines(tmp_path, monkeypatch):
+    """Sizes left out on the command line are the pipeline's own defaults, and the given
+    ones reach the configuration (``--dagger-trials`` included)."""
+    pytest.importorskip("torch")
+    from navkit.learning import pipeline
+
+    seen = []
+    monkeypatch.setattr(pipeline, "run_all",
+                        lambda out, cfg, *a, **k: seen.append(cfg) or {"stages": {}})
+    defaults = pipeline.ImitationConfig()
+    for extra in ([], ["--demo-trials", "3", "--dagger-rounds", "2", "--dagger-trials", "5"]):
+        res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
+                                       *extra])
+        assert res.exit_code == 0, res.output
+    given, plain = seen[1].imitation, seen[0].imitation
+    assert (plain.demo_trials, plain.dagger_rounds, plain.dagger_trials) == (
+        defaults.demo_trials, defaults.dagger_rounds, defaults.dagger_trials)
+    assert (given.demo_trials, given.dagger_rounds, given.dagger_trials) == (3, 2, 5)
+
+
 def test_bench_learned_is_under_bench():
     res = CliRunner().invoke(app, ["bench", "--help"])
     assert res.exit_code == 0 and "learned" in res.output
