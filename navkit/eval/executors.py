@@ -29,6 +29,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
+from navkit.eval import interrupts
 from navkit.eval.outcomes import LegResult, TrialResult
 from navkit.eval.protocol import run_trial
 from navkit.eval.task import TrialTask
@@ -169,7 +170,13 @@ class ProcessExecutor:
     def _pool(self, batch: list[TrialTask], workers: int, ctx: Any, q: Any,
               handle: Handler) -> tuple[list[TrialTask], list[TrialTask]]:
         """Run ``batch``. Returns the tasks lost to a dead worker: those that had started and
-        those that had not."""
+        those that had not. An interrupt is raised by ``interrupts.check()`` between the
+        pool's calls, never inside the pool's locks (see ``interrupts.deferred``)."""
+        with interrupts.deferred():
+            return self._pool_deferred(batch, workers, ctx, q, handle)
+
+    def _pool_deferred(self, batch: list[TrialTask], workers: int, ctx: Any, q: Any,
+                       handle: Handler) -> tuple[list[TrialTask], list[TrialTask]]:
         started: set[tuple[str, int]] = set()
         died: list[TrialTask] = []
         unstarted: list[TrialTask] = []
@@ -182,8 +189,10 @@ class ProcessExecutor:
             # submitting starts the worker processes: an interrupt here must stop them too
             for t in batch:
                 futures[pool.submit(_worker_run, t)] = t
+                interrupts.check()
             while futures:
                 done, _ = wait(list(futures), timeout=0.1, return_when=FIRST_COMPLETED)
+                interrupts.check()
                 self._drain(q, handle, started)
                 for fut in done:
                     task = futures.pop(fut)
@@ -198,6 +207,7 @@ class ProcessExecutor:
                                      error=f"{type(exc).__name__}: {exc}"))
                         continue
                     handle(Event("trial", task.key, result=res))
+                interrupts.check()
         except BaseException:
             # stop the workers first; the pool then fails the pending futures itself (cancelling
             # them here races with its management thread)

@@ -74,6 +74,29 @@ def _handler(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+def _flag_only(signum: int, frame: Any) -> None:
+    _FLAG.set()
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """Inside, SIGINT and SIGTERM only set the flag, and the caller raises with :func:`check`
+    at points of its own choosing. For a loop that waits on locks (a process pool's futures):
+    a ``KeyboardInterrupt`` raised between a lock's acquisition and its ``with`` block leaves
+    the lock held, and the pool's own thread, which needs it, then never ends. Does nothing
+    unless :func:`signals` is active in this (the main) thread."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not _handler):
+        yield
+        return
+    old = {s: signal.signal(s, _flag_only) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
 def _quiet_dropped_interrupt(default: Any) -> Any:
     """An unraisable-exception hook that says nothing about an interrupt this module raised
     and Python had to drop (the flag carries it on); everything else goes to ``default``."""
@@ -104,4 +127,4 @@ def signals() -> Iterator[None]:
         _FLAG.clear()
 
 
-__all__ = ["caused_by", "check", "is_interrupt", "pending", "reraise", "signals"]
+__all__ = ["caused_by", "check", "deferred", "is_interrupt", "pending", "reraise", "signals"]

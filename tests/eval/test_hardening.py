@@ -103,6 +103,44 @@ def test_an_interrupt_python_drops_prints_nothing_and_still_stops_the_run(capfd,
     assert not interrupts.pending()
 
 
+def test_a_deferred_interrupt_waits_for_check():
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.signals():
+            with interrupts.deferred():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.01)  # the handler has run: it only set the flag
+                assert interrupts.pending()
+            interrupts.check()
+    assert not interrupts.pending()
+    with interrupts.deferred():  # outside signals(): the process's own handlers stay
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_an_interrupt_in_the_pools_wait_stops_the_run(monkeypatch):
+    """A signal that lands while the main thread waits on the pool's futures only sets the
+    flag there (a KeyboardInterrupt inside the futures' locks would leave them held); the
+    loop's next check stops the run, with the workers gone."""
+    import multiprocessing
+
+    from navkit.eval import executors
+
+    real = executors.wait
+    calls = {"n": 0}
+
+    def wait(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(executors, "wait", wait)
+    tasks = [trial_task(perception="ground-truth", trial=t) for t in range(3)]
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.signals():
+            executors.ProcessExecutor(2).run(tasks, lambda ev: None)
+    assert multiprocessing.active_children() == []
+
+
 def test_an_interrupt_while_the_pool_starts_leaves_no_worker(monkeypatch):
     """The interrupt lands between two submissions (the first has started the workers)."""
     import multiprocessing
