@@ -82,8 +82,8 @@ def _flag_only(signum: int, frame: Any) -> None:
 def deferred() -> Iterator[None]:
     """Inside, SIGINT and SIGTERM only set the flag, and the caller raises with :func:`check`
     at points of its own choosing. For a loop that waits on locks (a process pool's futures):
-    a ``KeyboardInterrupt`` raised between a lock's acquisition and its ``with`` block leaves
-    the lock held, and the pool's own thread, which needs it, then never ends. Does nothing
+    a ``KeyboardInterrupt`` raised between a lock's acquisition and its ``with`` block can
+    leave the lock held, and the pool's own thread, which needs it, then never ends. Does nothing
     unless :func:`signals` is active in this (the main) thread."""
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGINT) is not _handler):
