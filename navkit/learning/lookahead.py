@@ -177,9 +177,9 @@ class LookaheadLabelling(LabellingPlanner):
                 tried.add(c)
                 named.append((name, c))
         scores = [branch_score(self.trial, leg, c, self.learner, cfg) for _, c in named]
-        best = int(np.argmax(scores)) if scores else 0
-        if not scores or scores[best] <= LOST:
+        if max(scores, default=LOST) <= LOST:  # none tried, or none avoids the contact
             return None
+        best = int(np.argmax(scores))
         self.relabelled += 1
         self.chosen[named[best][0]] = self.chosen.get(named[best][0], 0) + 1
         return Command(*named[best][1])
