@@ -271,14 +271,21 @@ def _wall_limits(decision_s: float, leg_s: float) -> Any:
 ALL_LEGS_ERRORED = 3
 
 
+#: said after the errors: a leg that ended in error is a stored result like any other, so the
+#: same command after a fix would show it again
+RERUN_ERRORS_HINT = ("note: the legs that ended in error are stored with their runs; once the "
+                     "cause is fixed, add --fresh to the same command to compute them again")
+
+
 def _check_errors(rows: list[dict[str, Any]], failed_runs: frozenset[str] = frozenset()) -> None:
     """A warning per run with legs that ended in error; exit :data:`ALL_LEGS_ERRORED` when
     every leg of a configuration did, or when a configuration whose trials failed in this
     command (``failed_runs``) has no complete trial (the results were printed and stored all
     the same)."""
-    failed = False
+    failed = errored = False
     for r in rows:
         n, bad = r.get("legs") or 0, r.get("errors") or 0
+        errored = errored or bad > 0
         what = f"run {r['run_id']} ({r.get('label') or r['planner']})"
         if not r.get("trials") and r["run_id"] in failed_runs:
             failed = True
@@ -294,6 +301,8 @@ def _check_errors(rows: list[dict[str, Any]], failed_runs: frozenset[str] = froz
         else:
             note(f"warning: {what}: {bad} of {n} legs ended in error: "
                  f"{r.get('first_error')}")
+    if errored:
+        note(RERUN_ERRORS_HINT)
     if failed:
         raise typer.Exit(ALL_LEGS_ERRORED)
 

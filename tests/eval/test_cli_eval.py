@@ -182,8 +182,10 @@ def test_a_failing_planner_is_reported_per_leg(tmp_path):
     assert row["error_rate"] == 1.0 and row["success_rate"] == 0.0
     assert row["errors"] == row["legs"] == 2
     assert "every one of its 2 legs ended in error: planner raised RuntimeError" in res.stderr
+    assert "add --fresh to the same command" in res.stderr
     table = _eval(tmp_path / "s", planner=("test-raise",), fmt="table")
     assert table.exit_code == 3 and " errors " in table.stdout.splitlines()[0] + " "
+    assert "0 trials computed" in table.stderr and "add --fresh" in table.stderr
     report = runner.invoke(app, ["report", "--store", str(tmp_path / "s"), "--format", "md"])
     assert "| legs ended in error | 2 |" in report.stdout, report.stdout
 
@@ -196,7 +198,11 @@ def test_some_legs_errored_is_a_warning(capsys):
 
     row = {"run_id": "abc", "planner": "p", "legs": 4, "errors": 1, "first_error": "boom"}
     _check_errors([row, {**row, "errors": 0}])
-    assert "warning: run abc (p): 1 of 4 legs ended in error: boom" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "warning: run abc (p): 1 of 4 legs ended in error: boom" in err
+    assert "--fresh" in err
+    _check_errors([{**row, "errors": 0}])
+    assert capsys.readouterr().err == ""
     with pytest.raises(typer.Exit) as exc:
         _check_errors([row, {**row, "run_id": "def", "errors": 4}])
     assert exc.value.exit_code == 3
