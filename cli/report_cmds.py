@@ -126,9 +126,10 @@ def report_cmd(runs: list[str] = typer.Argument(None, help="run ids or labels (d
 # --------------------------------------------------------------------------- compare
 
 
-def compare_cmd(run_a: str = typer.Argument(..., help="baseline: run id, label or planner"),
+def compare_cmd(run_a: str = typer.Argument(..., help="baseline: run id, label or planner; "
+                                             "A1,A2,... pools several seed sets"),
                 run_b: str = typer.Argument(..., help="compared with it: run id, label or "
-                                                      "planner"),
+                                                      "planner; B1,B2,... paired with A1,A2,..."),
                 world: str | None = typer.Option(None, "--world", "-w",
                                                  help="with planner names: the world"),
                 peds: int | None = typer.Option(None, "--peds", min=0,
@@ -136,12 +137,16 @@ def compare_cmd(run_a: str = typer.Argument(..., help="baseline: run id, label o
                 perception: str | None = typer.Option(None, "--perception",
                                                       help="with planner names: mht | gnn | "
                                                            "ground-truth"),
+                pool: bool = typer.Option(False, "--pool", help="pool every stored run of A "
+                                          "with the run of B that shares its crowds (every "
+                                          "seed set both were run on)"),
                 store: Path | None = typer.Option(None, "--store", help=STORE_HELP),
                 fmt: str = typer.Option("table", "--format",
                                         help="table | json | csv | md")) -> None:
     """Paired differences B - A with 95% intervals and a test of the success difference.
-    Runs by id, label or planner name (``navkit compare dwa drlvo --world lobby --peds 35``)."""
-    from navkit.eval.compare import compare_runs, select_runs
+    Runs by id, label or planner name (``navkit compare dwa drlvo --world lobby --peds 35``);
+    several seed sets pooled by lists (``A1,A2 B1,B2``) or ``--pool``."""
+    from navkit.eval.compare import compare_pooled, select_pairs
 
     fmt = check_format(fmt, ("table", "json", "csv", "md"))
     if perception is not None:
@@ -150,17 +155,20 @@ def compare_cmd(run_a: str = typer.Argument(..., help="baseline: run id, label o
     st = open_store(store, create=False)
     with st:
         infos = guard(st.runs)
-        ids = guard(lambda: select_runs(infos, [run_a, run_b], st.resolve, world, peds,
-                                         perception))
-        if len(ids) != 2:
+        pairs = guard(lambda: select_pairs(infos, run_a, run_b, st.resolve, world, peds,
+                                           perception, pool))
+        if any(a == b for a, b in pairs):
             fail(["give two different runs"])
-        rows, problems = guard(lambda: compare_runs(st, ids[0], ids[1]))
-        ca, cb = st.config(ids[0]), st.config(ids[1])
+        rows, problems = guard(lambda: compare_pooled(st, pairs))
+        configs = {i: st.config(i) for pair in pairs for i in pair}
     for p in problems:
         note(f"warning: not a paired design: {p}; differences are not paired")
     if fmt != "json":
-        note(f"A = {ids[0]} ({ca.planner}, {ca.world}, {ca.peds} peds), "
-             f"B = {ids[1]} ({cb.planner}, {cb.world}, {cb.peds} peds)")
+        for side, ids in (("A", [a for a, _ in pairs]), ("B", [b for _, b in pairs])):
+            c = configs[ids[0]]
+            seeds = ", ".join(str(configs[i].seed) for i in ids)
+            note(f"{side} = {', '.join(ids)} ({c.planner}, {c.world}, {c.peds} peds"
+                 + (f"; seeds {seeds})" if len(ids) > 1 else ")"))
     if fmt in ("table", "md"):
         rows = [{k: ("-" if v is None else v) for k, v in r.items()} for r in rows]
     print_rows(rows, fmt)

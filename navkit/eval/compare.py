@@ -14,6 +14,15 @@ means; its interval resamples the pairs of legs as well.
 
 Runs are named by id, label or planner (:func:`select_runs`): ``navkit compare dwa drlvo
 --world lobby --peds 35``.
+
+Several seed sets pool into one comparison (:func:`select_pairs`, :func:`compare_pooled`):
+``navkit compare A1,A2 B1,B2`` pairs A1 with B1 and A2 with B2, and ``--pool`` pairs every
+stored run of planner A with the run of B that shares its crowds. The legs of the k-th pair
+are keyed (k, trial, leg), so that McNemar's test and the bootstrap run over all of them at
+once. In a crowd, two planners that differ a little still lose different legs (a small
+change of one command changes every encounter after it), so a difference of 0.02-0.04 in
+success needs more legs than one seed set of the protocol's size holds: pooling is how the
+development sets of docs/learning.md ("Session 24") are compared.
 """
 
 from __future__ import annotations
@@ -82,7 +91,7 @@ def compare_legs(legs_a: list[dict[str, Any]], legs_b: list[dict[str, Any]]
     return rows
 
 
-def _decision_row(keys: list[tuple[int, int]], ia: dict, ib: dict,
+def _decision_row(keys: list[tuple], ia: dict, ib: dict,
                   n_boot: int = 2000, seed: int = 0) -> dict[str, Any]:
     """Pooled mean decision time of A and B over the paired legs (each leg's mean weighted by
     its decision count), the difference and a paired bootstrap over legs."""
@@ -123,48 +132,114 @@ def select_runs(runs: Sequence[Any], refs: Sequence[str], resolve: Any, world: s
     matter) narrowed by ``world``, ``peds`` and ``perception``. When a planner name still
     matches several runs, the ones paired with the other references' runs are preferred;
     what remains ambiguous raises ``LookupError`` with the candidates."""
-    from navkit.eval.runner import planner_label
-
-    def candidates(ref: str) -> list[Any]:
-        low = ref.lower()
-        hits = [r for r in runs if r.legs and low in (r.config.planner.lower(),
-                                                       planner_label(r.config).lower())]
-        if world is not None:
-            hits = [r for r in hits if r.config.world == world]
-        if peds is not None:
-            hits = [r for r in hits if r.config.peds == peds]
-        if perception is not None:
-            hits = [r for r in hits if r.config.perception == perception]
-        return hits
-
-    by_id = {r.run_id: r for r in runs}
-    picked: list[list[Any]] = []
-    for ref in refs:
-        try:
-            picked.append([by_id[i] for i in resolve([ref])])
-            continue
-        except StoreError as exc:
-            if "matches several runs" in str(exc):
-                raise LookupError(str(exc)) from None
-        hits = candidates(ref)
-        if not hits:
-            raise LookupError(f"no stored run matches {ref!r}: not a run id, label or planner "
-                              "with stored legs" + _narrowing(world, peds, perception)
-                              + " (see `navkit runs`)")
-        picked.append(hits)
+    picked = [_matching(runs, ref, resolve, world, peds, perception) for ref in refs]
     if len(picked) == 2 and (len(picked[0]) > 1 or len(picked[1]) > 1):
-        paired = [(a, b) for a in picked[0] for b in picked[1]
-                  if a.run_id != b.run_id and a.config.perception == b.config.perception
-                  and not pairing_problems(a.config, b.config)]
+        paired = _couples(picked[0], picked[1])
         if len(paired) == 1:
             picked = [[paired[0][0]], [paired[0][1]]]
     for ref, hits in zip(refs, picked, strict=True):
         if len(hits) > 1:
-            listed = "; ".join(f"{r.run_id} ({planner_label(r.config)}, {r.config.world}, "
-                               f"{r.config.peds} peds, {r.config.perception})" for r in hits)
-            raise LookupError(f"{ref!r} matches {len(hits)} runs: {listed}; narrow it with "
-                              "--world, --peds or --perception, or give a run id")
+            raise LookupError(f"{ref!r} matches {len(hits)} runs: {_listed(hits)}; narrow it "
+                              "with --world, --peds or --perception, give a run id, or pool "
+                              "every seed set both sides were run on with --pool")
     return [hits[0].run_id for hits in picked]
+
+
+def select_pairs(runs: Sequence[Any], ref_a: str, ref_b: str, resolve: Any,
+                 world: str | None = None, peds: int | None = None,
+                 perception: str | None = None, pool: bool = False) -> list[tuple[str, str]]:
+    """The (A, B) run-id pairs to pool: ``ref_a`` and ``ref_b`` are comma-separated lists
+    of the same length (each item as in :func:`select_runs`, the k-th of A paired with the
+    k-th of B), or with ``pool`` one planner name or label a side, whose every stored run is
+    paired with the run of the other side that shares its crowds (the same world, crowd
+    size, goals, seed and perception). Raises ``LookupError`` when the lists differ in
+    length, when ``pool`` finds no pair or a run with two partners, and when two pairs
+    share their crowds (their legs would count twice)."""
+    refs_a, refs_b = ref_a.split(","), ref_b.split(",")
+    if pool:
+        if len(refs_a) > 1 or len(refs_b) > 1:
+            raise LookupError("--pool takes one planner name or label a side, not a list")
+        hits_a = _matching(runs, ref_a, resolve, world, peds, perception)
+        hits_b = _matching(runs, ref_b, resolve, world, peds, perception)
+        couples = _couples(hits_a, hits_b)
+        if not couples:
+            raise LookupError(f"no run of {ref_a!r} shares its crowds with a run of {ref_b!r}"
+                              + _narrowing(world, peds, perception) + " (see `navkit runs`)")
+        for side in (0, 1):
+            ids = [c[side].run_id for c in couples]
+            twice = sorted({i for i in ids if ids.count(i) > 1})
+            if twice:
+                partners = [c[1 - side] for c in couples if c[side].run_id == twice[0]]
+                raise LookupError(f"run {twice[0]} shares its crowds with {len(partners)} runs "
+                                  f"of the other side: {_listed(partners)}; narrow it with "
+                                  "--world, --peds or --perception, or give run ids")
+        couples.sort(key=lambda c: (c[0].config.world, c[0].config.peds, c[0].config.seed))
+        pairs = [(a.run_id, b.run_id) for a, b in couples]
+    else:
+        if len(refs_a) != len(refs_b):
+            raise LookupError(f"give as many runs of A as of B, one pair per seed set "
+                              f"({len(refs_a)} and {len(refs_b)} given)")
+        pairs = [tuple(select_runs(runs, [a, b], resolve, world, peds, perception))
+                 for a, b in zip(refs_a, refs_b, strict=True)]
+    configs = {r.run_id: r.config for r in runs}
+    seen: dict[tuple, str] = {}
+    for a, _ in pairs:
+        c = configs[a]
+        crowds = (c.world, c.world_digest, c.peds, c.goals, c.seed)
+        if crowds in seen:
+            raise LookupError(f"runs {seen[crowds]} and {a} run the same crowds (world "
+                              f"{c.world}, {c.peds} peds, seed {c.seed}): pooling them would "
+                              "count their legs twice")
+        seen[crowds] = a
+    return pairs
+
+
+def _matching(runs: Sequence[Any], ref: str, resolve: Any, world: str | None,
+              peds: int | None, perception: str | None) -> list[Any]:
+    """The stored runs ``ref`` names: the one run of an id, id prefix or label, or every run
+    with legs of a planner label (``mpc[solver=osqp]``; a bare name is the label of the
+    default parameters) or, when there is none, of the planner name with any parameters,
+    narrowed by ``world``, ``peds`` and ``perception``; ``LookupError`` when there is none."""
+    from navkit.eval.runner import planner_label
+
+    try:
+        by_id = {r.run_id: r for r in runs}
+        return [by_id[i] for i in resolve([ref])]
+    except StoreError as exc:
+        if "matches several runs" in str(exc):
+            raise LookupError(str(exc)) from None
+    low = ref.lower()
+    hits = [r for r in runs if r.legs and low in (r.config.planner.lower(),
+                                                   planner_label(r.config).lower())]
+    # a planner's name is also the label of its default parameters: prefer those runs
+    exact = [r for r in hits if planner_label(r.config).lower() == low]
+    hits = exact or hits
+    if world is not None:
+        hits = [r for r in hits if r.config.world == world]
+    if peds is not None:
+        hits = [r for r in hits if r.config.peds == peds]
+    if perception is not None:
+        hits = [r for r in hits if r.config.perception == perception]
+    if not hits:
+        raise LookupError(f"no stored run matches {ref!r}: not a run id, label or planner "
+                          "with stored legs" + _narrowing(world, peds, perception)
+                          + " (see `navkit runs`)")
+    return hits
+
+
+def _couples(runs_a: Sequence[Any], runs_b: Sequence[Any]) -> list[tuple[Any, Any]]:
+    """Every (a, b) of two different runs that share their crowds and their perception."""
+    return [(a, b) for a in runs_a for b in runs_b
+            if a.run_id != b.run_id and a.config.perception == b.config.perception
+            and not pairing_problems(a.config, b.config)]
+
+
+def _listed(runs: Sequence[Any]) -> str:
+    from navkit.eval.runner import planner_label
+
+    return "; ".join(f"{r.run_id} ({planner_label(r.config)}, {r.config.world}, "
+                     f"{r.config.peds} peds, seed {r.config.seed}, {r.config.perception})"
+                     for r in runs)
 
 
 def _narrowing(world: str | None, peds: int | None, perception: str | None) -> str:
@@ -173,10 +248,24 @@ def _narrowing(world: str | None, peds: int | None, perception: str | None) -> s
     return f" ({', '.join(parts)})" if parts else ""
 
 
-def compare_runs(store: Any, run_a: str, run_b: str) -> tuple[list[dict[str, Any]], list[str]]:
-    """The comparison rows and the pairing warnings of two stored runs."""
-    ca, cb = store.config(run_a), store.config(run_b)
-    return compare_legs(store.legs(run_a), store.legs(run_b)), pairing_problems(ca, cb)
+def compare_pooled(store: Any, pairs: Sequence[tuple[str, str]]
+                   ) -> tuple[list[dict[str, Any]], list[str]]:
+    """The comparison rows over the legs of every (A, B) run pair pooled, and the pairing
+    warnings (prefixed with the pair's ids when there are several pairs). One pair is the
+    plain comparison of two runs."""
+    legs_a: list[dict[str, Any]] = []
+    legs_b: list[dict[str, Any]] = []
+    problems: list[str] = []
+    for k, (a, b) in enumerate(pairs):
+        def keyed(legs: list[dict[str, Any]], k: int = k) -> list[dict[str, Any]]:
+            return legs if len(pairs) == 1 else [{**lg, "trial": (k, lg["trial"])}
+                                                 for lg in legs]
+
+        legs_a += keyed(store.legs(a))
+        legs_b += keyed(store.legs(b))
+        found = pairing_problems(store.config(a), store.config(b))
+        problems += found if len(pairs) == 1 else [f"{a} vs {b}: {p}" for p in found]
+    return compare_legs(legs_a, legs_b), problems
 
 
-__all__ = ["compare_legs", "compare_runs", "pairing_problems", "select_runs"]
+__all__ = ["compare_legs", "compare_pooled", "pairing_problems", "select_pairs", "select_runs"]

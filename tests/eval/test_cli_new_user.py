@@ -160,3 +160,59 @@ def test_progress_lines_at_a_steady_interval():
     q = ProgressLine(3, "legs", interval_s=10.0, stream=quiet, clock=lambda: 0.0)
     q.update(3)
     assert quiet.getvalue() == ""  # a job shorter than one interval prints nothing
+
+
+@pytest.fixture(scope="module")
+def two_seed_sets(tmp_path_factory):
+    """pure-pursuit and test-seek, each on seed sets 0 and 5 (1 trial of 2 legs each)."""
+    path = tmp_path_factory.mktemp("pooled") / "runs.sqlite"
+    ids = {}
+    for seed in (0, 5):
+        res = _eval(path, "--seed", str(seed), planner=("pure-pursuit", "test-seek"))
+        assert res.exit_code == 0, res.output
+        for row in json.loads(res.stdout):
+            ids[(row["planner"], seed)] = row["run_id"]
+    return path, ids
+
+
+def test_compare_pools_seed_sets_by_lists_or_pool(two_seed_sets):
+    store, ids = two_seed_sets
+    a = f"{ids['pure-pursuit', 0]},{ids['pure-pursuit', 5]}"
+    b = f"{ids['test-seek', 0]},{ids['test-seek', 5]}"
+    listed = runner.invoke(app, ["compare", a, b, "--store", str(store), "--format", "json"])
+    assert listed.exit_code == 0, listed.output
+    rows = {r["metric"]: r for r in json.loads(listed.stdout)}
+    assert rows["success_rate"]["n"] == 4  # the same (trial, leg) of the two sets kept apart
+    pooled = runner.invoke(app, ["compare", "pure-pursuit", "test-seek", "--pool", "--store",
+                                 str(store), "--format", "json"])
+    assert pooled.exit_code == 0, pooled.output
+    assert json.loads(pooled.stdout) == json.loads(listed.stdout)
+    # the pooled rates are the means over both sets' legs
+    per_set = []
+    for seed in (0, 5):
+        one = runner.invoke(app, ["compare", ids["pure-pursuit", seed], ids["test-seek", seed],
+                                  "--store", str(store), "--format", "json"])
+        per_set.append({r["metric"]: r for r in json.loads(one.stdout)}["time_personal_s"])
+    assert rows["time_personal_s"]["b"] == pytest.approx(
+        sum(r["b"] * r["n"] for r in per_set) / sum(r["n"] for r in per_set), abs=1e-3)
+    table = runner.invoke(app, ["compare", "pure-pursuit", "test-seek", "--pool", "--store",
+                                str(store)])
+    assert "seeds 0, 5" in table.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (["pure-pursuit", "test-seek"], "pool every seed set both sides were run on with --pool"),
+    (["{pp0},{pp5}", "{ts0}"], "give as many runs of A as of B, one pair per seed set"),
+    (["{pp0},{pp0}", "{ts0},{ts0}"], "run the same crowds"),
+    (["pure-pursuit,test-seek", "test-seek", "--pool"], "--pool takes one planner name"),
+    (["pure-pursuit", "nosuch", "--pool"], "no stored run matches 'nosuch'"),
+    (["pure-pursuit", "test-seek", "--pool", "--peds", "3"], "no stored run matches"),
+])
+def test_pooled_compare_refuses_what_would_mislead(two_seed_sets, args, message):
+    store, ids = two_seed_sets
+    names = {"pp0": ids["pure-pursuit", 0], "pp5": ids["pure-pursuit", 5],
+             "ts0": ids["test-seek", 0]}
+    res = runner.invoke(app, ["compare", *(a.format(**names) for a in args), "--store",
+                              str(store)])
+    assert res.exit_code == 2, res.output
+    assert message in res.output and "Traceback" not in res.output

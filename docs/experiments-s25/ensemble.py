@@ -1,0 +1,48 @@
+"""A candidate: the mean action of several DRL-VO weight files (session 25, measured).
+
+``NAVKIT_ENSEMBLE=a.pt,b.pt,c.pt navkit eval -p docs/experiments-s25/ensemble.py:Ensemble
+--world lobby --peds 35 --seed 20000000 --trials 12 --workers 2``. Each decision runs every
+file's network on the same DRL-VO observation and drives the mean of their deterministic
+actions a in [-1, 1]^2, scaled as ``drlvo`` scales one (v = (a0 + 1) / 2 * 0.5 m/s,
+w = 2 a1 rad/s). Averaging independent fits removes the part of each fit's error that the
+others do not share (an ensemble of imitation policies, as in Laskey et al.'s and Menda et
+al.'s ensemble DAgger).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from navkit.contract import Command
+from navkit.learning.policies import CNNPlanner, DRLPlanner, DRLVOPlanner
+from navkit.learning.weight_files import WeightsError
+from navkit.planners.base import Planner
+
+
+def _member(path: str) -> Planner:
+    """The learned planner that runs ``path``, whichever of drlvo, drl or cnn it holds."""
+    for kind in (DRLVOPlanner, DRLPlanner, CNNPlanner):
+        try:
+            return kind(weights=path)
+        except WeightsError:
+            continue
+    raise WeightsError(f"{path} holds none of drlvo, drl or cnn weights")
+
+
+class Ensemble(Planner, name="drlvo-ensemble"):
+    """The mean action of the drlvo networks named by ``$NAVKIT_ENSEMBLE`` (comma-separated)."""
+
+    def reset(self, robot, goal, *, seed=None):
+        super().reset(robot, goal, seed=seed)
+        files = [f for f in os.environ["NAVKIT_ENSEMBLE"].split(",") if f]
+        self.members_ = [_member(f) for f in files]
+        for m in self.members_:
+            m.reset(robot, goal, seed=seed)
+
+    def act(self, obs):
+        a = np.mean([m.policy_action(obs) for m in self.members_], axis=0)
+        p = self.members_[0].params
+        v, w = obs.robot.clip(float((a[0] + 1.0) * 0.5 * p.v_scale), float(a[1] * p.w_scale))
+        return Command(v, w)
