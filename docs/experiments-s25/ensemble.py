@@ -1,24 +1,23 @@
 """A candidate: the mean action of several DRL-VO weight files (session 25, measured).
 
-``NAVKIT_ENSEMBLE=a.pt,b.pt,c.pt navkit eval -p docs/experiments-s25/ensemble.py:Ensemble
---world lobby --peds 35 --seed 20000000 --trials 12 --workers 2``. Each decision runs every
-file's network on the same DRL-VO observation and drives the mean of their deterministic
-actions a in [-1, 1]^2, scaled as ``drlvo`` scales one (v = (a0 + 1) / 2 * 0.5 m/s,
-w = 2 a1 rad/s). Averaging independent fits removes the part of each fit's error that the
-others do not share (an ensemble of imitation policies, as in Laskey et al.'s and Menda et
-al.'s ensemble DAgger).
+``navkit eval -p 'docs/experiments-s25/ensemble.py:Ensemble[files=a.pt+b.pt+c.pt]' --world
+lobby --peds 35 --seed 20000000 --trials 12 --workers 2``. Each decision runs every file's
+network (drlvo, drl or cnn weights) on the same DRL-VO observation and drives the mean of
+their deterministic actions a in [-1, 1]^2, scaled as ``drlvo`` scales one (v = (a0 + 1) / 2
+* 0.5 m/s, w = 2 a1 rad/s). Averaging independent fits removes the part of each fit's error
+that the others do not share (an ensemble of imitation policies, as in Menda, Driggs-Campbell
+& Kochenderfer's EnsembleDAgger, IROS 2019). The files' sha256 are part of the run's key.
 """
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
+from pydantic import Field
 
 from navkit.contract import Command
 from navkit.learning.policies import CNNPlanner, DRLPlanner, DRLVOPlanner
-from navkit.learning.weight_files import WeightsError
-from navkit.planners.base import Planner
+from navkit.learning.weight_files import WeightsError, sha256_file
+from navkit.planners.base import Planner, PlannerParams
 
 
 def _member(path: str) -> Planner:
@@ -32,12 +31,20 @@ def _member(path: str) -> Planner:
 
 
 class Ensemble(Planner, name="drlvo-ensemble"):
-    """The mean action of the drlvo networks named by ``$NAVKIT_ENSEMBLE`` (comma-separated)."""
+    """The mean action of the learned planners' weight files ``files``."""
+
+    class Params(PlannerParams):
+        files: str = Field(..., description="weight files joined by '+' [paths]")
+
+    def _files(self) -> list[str]:
+        return [f for f in self.params.files.split("+") if f]
+
+    def data_digest(self) -> dict[str, str]:
+        return {f"weights_sha256_{k}": sha256_file(f) for k, f in enumerate(self._files())}
 
     def reset(self, robot, goal, *, seed=None):
         super().reset(robot, goal, seed=seed)
-        files = [f for f in os.environ["NAVKIT_ENSEMBLE"].split(",") if f]
-        self.members_ = [_member(f) for f in files]
+        self.members_ = [_member(f) for f in self._files()]
         for m in self.members_:
             m.reset(robot, goal, seed=seed)
 

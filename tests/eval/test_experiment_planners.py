@@ -43,9 +43,8 @@ def test_the_sector_rvo_over_every_bearing_is_rvo(tmp_path):
 
 
 @pytest.mark.slow
-def test_an_ensemble_of_one_file_drives_as_that_file(tmp_path, monkeypatch):
+def test_an_ensemble_of_one_file_drives_as_that_file(tmp_path):
     weights = default_weights("drlvo", "cpu-set")
-    monkeypatch.setenv("NAVKIT_ENSEMBLE", str(weights))
-    one = _legs(tmp_path / "s", f"{EXPERIMENTS / 'ensemble.py'}:Ensemble")
+    one = _legs(tmp_path / "s", f"{EXPERIMENTS / 'ensemble.py'}:Ensemble[files={weights}]")
     plain = _legs(tmp_path / "s", "drlvo")
     assert _same_legs(one, plain), (one, plain)
