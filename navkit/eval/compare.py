@@ -22,7 +22,7 @@ are keyed (k, trial, leg), so that McNemar's test and the bootstrap run over all
 once. In a crowd, two planners that differ a little still lose different legs (a small
 change of one command changes every encounter after it), so a difference of 0.02-0.04 in
 success needs more legs than one seed set of the protocol's size holds: pooling is how the
-development sets of docs/learning.md ("Session 24") are compared.
+development sets of docs/learning.md (sessions 24 and 25) are compared.
 """
 
 from __future__ import annotations
@@ -182,15 +182,16 @@ def select_pairs(runs: Sequence[Any], ref_a: str, ref_b: str, resolve: Any,
         pairs = [tuple(select_runs(runs, [a, b], resolve, world, peds, perception))
                  for a, b in zip(refs_a, refs_b, strict=True)]
     configs = {r.run_id: r.config for r in runs}
-    seen: dict[tuple, str] = {}
-    for a, _ in pairs:
-        c = configs[a]
-        crowds = (c.world, c.world_digest, c.peds, c.goals, c.seed)
-        if crowds in seen:
-            raise LookupError(f"runs {seen[crowds]} and {a} run the same crowds (world "
-                              f"{c.world}, {c.peds} peds, seed {c.seed}): pooling them would "
-                              "count their legs twice")
-        seen[crowds] = a
+    for side in (0, 1):
+        seen: dict[tuple, str] = {}
+        for pair in pairs:
+            c = configs[pair[side]]
+            crowds = (c.world, c.world_digest, c.peds, c.goals, c.seed)
+            if crowds in seen:
+                raise LookupError(f"runs {seen[crowds]} and {pair[side]} run the same crowds "
+                                  f"(world {c.world}, {c.peds} peds, seed {c.seed}): pooling "
+                                  "them would count their legs twice")
+            seen[crowds] = pair[side]
     return pairs
 
 

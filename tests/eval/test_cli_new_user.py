@@ -204,6 +204,7 @@ def test_compare_pools_seed_sets_by_lists_or_pool(two_seed_sets):
     (["pure-pursuit", "test-seek"], "pool every seed set both sides were run on with --pool"),
     (["{pp0},{pp5}", "{ts0}"], "give as many runs of A as of B, one pair per seed set"),
     (["{pp0},{pp0}", "{ts0},{ts0}"], "run the same crowds"),
+    (["{pp0},{pp5}", "{ts0},{ts0}"], "run the same crowds"),
     (["pure-pursuit,test-seek", "test-seek", "--pool"], "--pool takes one planner name"),
     (["pure-pursuit", "nosuch", "--pool"], "no stored run matches 'nosuch'"),
     (["pure-pursuit", "test-seek", "--pool", "--peds", "3"], "no stored run matches"),
