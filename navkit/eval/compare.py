@@ -212,15 +212,14 @@ def _matching(runs: Sequence[Any], ref: str, resolve: Any, world: str | None,
     low = ref.lower()
     hits = [r for r in runs if r.legs and low in (r.config.planner.lower(),
                                                    planner_label(r.config).lower())]
-    # a planner's name is also the label of its default parameters: prefer those runs
-    exact = [r for r in hits if planner_label(r.config).lower() == low]
-    hits = exact or hits
     if world is not None:
         hits = [r for r in hits if r.config.world == world]
     if peds is not None:
         hits = [r for r in hits if r.config.peds == peds]
     if perception is not None:
         hits = [r for r in hits if r.config.perception == perception]
+    # a planner's name is also the label of its default parameters: prefer those runs
+    hits = [r for r in hits if planner_label(r.config).lower() == low] or hits
     if not hits:
         raise LookupError(f"no stored run matches {ref!r}: not a run id, label or planner "
                           "with stored legs" + _narrowing(world, peds, perception)

@@ -217,3 +217,22 @@ def test_pooled_compare_refuses_what_would_mislead(two_seed_sets, args, message)
                               str(store)])
     assert res.exit_code == 2, res.output
     assert message in res.output and "Traceback" not in res.output
+
+
+def test_a_bare_name_prefers_its_defaults_but_finds_other_parameters(tmp_path):
+    store = tmp_path / "runs.sqlite"
+    for peds in ("2", "3"):
+        assert _eval(store, "--peds", peds, planner=("test-seek",)).exit_code == 0
+    ids = {}
+    for peds, planner in (("2", "pure-pursuit"), ("2", "pure-pursuit[max_speed=0.3]"),
+                          ("3", "pure-pursuit[max_speed=0.3]")):
+        res = _eval(store, "--peds", peds, planner=(planner,))
+        assert res.exit_code == 0, res.output
+        ids[peds, planner] = json.loads(res.stdout)[0]["run_id"]
+    # at 2 pedestrians the defaults' run is taken over the one with other parameters; at 3
+    # only the run with other parameters exists, and the bare name still finds it
+    for peds, planner in (("2", "pure-pursuit"), ("3", "pure-pursuit[max_speed=0.3]")):
+        res = runner.invoke(app, ["compare", "pure-pursuit", "test-seek", "--peds", peds,
+                                  "--store", str(store)])
+        assert res.exit_code == 0, res.output
+        assert f"A = {ids[peds, planner]} " in res.stderr, res.stderr
