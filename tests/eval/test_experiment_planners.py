@@ -1,5 +1,6 @@
 """The user-style planners of docs/experiments-s25 run real episodes and are what they say:
-rvo over every bearing is rvo, and an ensemble of one weight file is that file."""
+rvo over every bearing is rvo, an ensemble of one weight file is that file, and the standing
+robot reaches no goal."""
 
 from __future__ import annotations
 
@@ -48,3 +49,9 @@ def test_an_ensemble_of_one_file_drives_as_that_file(tmp_path):
     one = _legs(tmp_path / "s", f"{EXPERIMENTS / 'ensemble.py'}:Ensemble[files={weights}]")
     plain = _legs(tmp_path / "s", "drlvo")
     assert _same_legs(one, plain), (one, plain)
+
+
+def test_the_standing_robot_never_moves(tmp_path):
+    row = _legs(tmp_path / "s", f"{EXPERIMENTS / 'stand.py'}:Stand")
+    assert row["success_rate"] == 0.0
+    assert row["timeout_rate"] + row["collision_rate"] == 1.0
