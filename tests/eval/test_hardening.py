@@ -174,8 +174,12 @@ _LOOP = textwrap.dedent('''
     from navkit.eval.metrics import deterministic_part
 
     tmp, n = sys.argv[1], int(sys.argv[2])
-    base = ["eval", "--world", {world!r}, "--goals", "12", "--trials", "2", "--peds", "6",
+    base = ["eval", "--world", {world!r}, "--goals", "12", "--peds", "6",
             "--perception", "mht", "-p", "test-seek", "--no-progress", "--format", "json"]
+    # an interrupted run has far more trials than it can finish before its signal (about a
+    # trial a second here), so that no signal can come after its run has ended and found
+    # Python's default handler; the reference holds the trials that can finish before one
+    interrupted = ["--trials", "40"]
 
     def run(argv):
         err = io.StringIO()
@@ -196,7 +200,7 @@ _LOOP = textwrap.dedent('''
             out = {{(m["trial"], m["leg"]): m for m in st.legs(rid, complete_only=False)}}
         return out, failed
 
-    code, err = run(base + ["--store", tmp + "/ref"])
+    code, err = run(base + ["--trials", "6", "--store", tmp + "/ref"])
     assert code == 0, err
     ref, _ = legs(tmp + "/ref")
     rng = random.Random(15)
@@ -218,12 +222,13 @@ _LOOP = textwrap.dedent('''
 
         th = threading.Thread(target=fire)
         th.start()
-        code, err = run(base + ["--store", store] + workers)
+        code, err = run(base + interrupted + ["--store", store] + workers)
         end = time.monotonic()
         th.join()
         got, failed = legs(store)
-        bad = [k for k, m in got.items() if m["outcome"] != "aborted"
-               and deterministic_part(m) != deterministic_part(ref[k])]
+        unchecked = [k for k, m in got.items() if m["outcome"] != "aborted" and k not in ref]
+        bad = unchecked + [k for k, m in got.items() if m["outcome"] != "aborted"
+                           and k in ref and deterministic_part(m) != deterministic_part(ref[k])]
         report.append({{"i": i, "sig": int(sig), "code": code, "latency": end - sent["t"],
                         "messages": err.count("interrupted:"),
                         "traceback": "Traceback" in err or "SystemError" in err,
