@@ -15,19 +15,22 @@ import numpy as np
 from pydantic import Field
 
 from navkit.contract import Command
-from navkit.learning.policies import CNNPlanner, DRLPlanner, DRLVOPlanner
-from navkit.learning.weight_files import WeightsError, sha256_file
-from navkit.planners.base import Planner, PlannerParams
+from navkit.learning.weight_files import WeightsError, load_policy, sha256_file
+from navkit.planners.base import Planner, PlannerParams, get_planner
+
+#: the planners whose weight files read the DRL-VO observation
+MEMBER_KINDS = ("drlvo", "drl", "cnn")
 
 
 def _member(path: str) -> Planner:
-    """The learned planner that runs ``path``, whichever of drlvo, drl or cnn it holds."""
-    for kind in (DRLVOPlanner, DRLPlanner, CNNPlanner):
-        try:
-            return kind(weights=path)
-        except WeightsError:
-            continue
-    raise WeightsError(f"{path} holds none of drlvo, drl or cnn weights")
+    """The learned planner (drlvo, drl or cnn) that runs ``path``, chosen by the file's kind;
+    :class:`WeightsError` names the file when it is unreadable or of another kind."""
+    _, _, info = load_policy(path)
+    kind = str(info["kind"])
+    if kind not in MEMBER_KINDS:
+        raise WeightsError(f"{path} holds {kind!r} weights; an ensemble takes "
+                           f"{', '.join(MEMBER_KINDS)}")
+    return get_planner(kind)(weights=path)
 
 
 class Ensemble(Planner, name="drlvo-ensemble"):
@@ -42,9 +45,13 @@ class Ensemble(Planner, name="drlvo-ensemble"):
     def data_digest(self) -> dict[str, str]:
         return {f"weights_sha256_{k}": sha256_file(f) for k, f in enumerate(self._files())}
 
+    def __init__(self, params=None, /, **overrides):
+        super().__init__(params, **overrides)
+        # read and checked once, before the first leg, like a learned planner's own file
+        self.members_ = [_member(f) for f in self._files()]
+
     def reset(self, robot, goal, *, seed=None):
         super().reset(robot, goal, seed=seed)
-        self.members_ = [_member(f) for f in self._files()]
         for m in self.members_:
             m.reset(robot, goal, seed=seed)
 

@@ -257,12 +257,8 @@ def compare_pooled(store: Any, pairs: Sequence[tuple[str, str]]
     legs_b: list[dict[str, Any]] = []
     problems: list[str] = []
     for k, (a, b) in enumerate(pairs):
-        def keyed(legs: list[dict[str, Any]], k: int = k) -> list[dict[str, Any]]:
-            return legs if len(pairs) == 1 else [{**lg, "trial": (k, lg["trial"])}
-                                                 for lg in legs]
-
-        legs_a += keyed(store.legs(a))
-        legs_b += keyed(store.legs(b))
+        legs_a += [{**lg, "trial": (k, lg["trial"])} for lg in store.legs(a)]
+        legs_b += [{**lg, "trial": (k, lg["trial"])} for lg in store.legs(b)]
         found = pairing_problems(store.config(a), store.config(b))
         problems += found if len(pairs) == 1 else [f"{a} vs {b}: {p}" for p in found]
     return compare_legs(legs_a, legs_b), problems
