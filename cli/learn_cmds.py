@@ -99,6 +99,11 @@ _DAGGER_TRIALS = typer.Option(None, "--trials", min=1,
                                    "pipeline's)")
 
 
+_DAGGER_KEEP = typer.Option(None, "--keep",
+                            help="the DAgger policy handed on: last (the last round's fit; "
+                                 "the pipeline's default) | best (the best selection score)")
+
+
 _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,
                              help="DAgger rounds after --rounds in the lobby at 25-55 "
                                   "pedestrians, the learner driving")
@@ -134,8 +139,8 @@ _STOP_WEIGHT = typer.Option(None, "--stop-weight", min=1.0,
 def _imitation(workers: int, **overrides: Any) -> Any:
     from navkit.learning.pipeline import ImitationConfig
 
-    return ImitationConfig(workers=workers,
-                           **{k: v for k, v in overrides.items() if v is not None})
+    return guarded(lambda: ImitationConfig(
+        workers=workers, **{k: v for k, v in overrides.items() if v is not None}))
 
 
 def _stage(fn: Any) -> dict[str, Any]:
@@ -182,6 +187,7 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int | None = typer.Option(
                      crowd_rounds: int = _CROWD_ROUNDS,
                      lookahead_rounds: int | None = _LOOKAHEAD_ROUNDS,
                      trials: int | None = _DAGGER_TRIALS,
+                     keep: str | None = _DAGGER_KEEP,
                      teacher_view: str = _TEACHER_VIEW, crossings: float = _CROSSINGS,
                      workers: int = _WORKERS) -> None:
     """DAgger rounds from the CNN in --out: the learner drives, the teacher labels."""
@@ -191,6 +197,7 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int | None = typer.Option(
                                                         dagger_crowd_rounds=crowd_rounds,
                                                         lookahead_rounds=lookahead_rounds,
                                                         dagger_trials=trials,
+                                                        dagger_keep=keep,
                                                         teacher_view=teacher_view,
                                                         crossings=crossings), p))
     typer.echo(_best_line("dagger", res, out))
@@ -300,6 +307,8 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
                                                        help="learner-driven trials per "
                                                             "DAgger round (default: the "
                                                             "pipeline's)"),
+              dagger_keep: str | None = typer.Option(None, "--dagger-keep",
+                                                     help=_DAGGER_KEEP.help),
               crowd_rounds: int = _CROWD_ROUNDS,
               lookahead_rounds: int | None = _LOOKAHEAD_ROUNDS,
               teacher_view: str = _TEACHER_VIEW,
@@ -317,6 +326,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
     cfg = PipelineConfig(imitation=_imitation(workers, demo_trials=demo_trials,
                                               dagger_rounds=dagger_rounds,
                                               dagger_trials=dagger_trials,
+                                              dagger_keep=dagger_keep,
                                               dagger_crowd_rounds=crowd_rounds,
                                               lookahead_rounds=lookahead_rounds,
                                               teacher_view=teacher_view,

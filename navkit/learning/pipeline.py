@@ -66,12 +66,14 @@ class ImitationConfig:
     """Sizes of the imitation stages (defaults: what ``navkit train all`` runs)."""
 
     network: str = TRAIN_NETWORK
-    demo_trials: int = 24
+    demo_trials: int = 96
+    """teacher trials of the demonstrations (24 until session 26: four times as many fit
+    closer and score higher, docs/learning.md, "Session 24" and "Session 26")"""
     legs_per_trial: int = 10
     cnn_epochs: int = 6
     cnn_select_epochs: tuple[int, ...] = (2, 4, 6)
-    dagger_rounds: int = 4
-    dagger_trials: int = 16
+    dagger_rounds: int = 3
+    dagger_trials: int = 48
     dagger_betas: tuple[float, ...] = (0.5, 0.25)
     """the teacher's share of the legs in the first rounds; 0 after them"""
     dagger_crowd_rounds: int = 0
@@ -86,6 +88,12 @@ class ImitationConfig:
     """how the lookahead rounds label"""
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
+    dagger_keep: str = "last"
+    """which DAgger policy the stage hands on: ``last`` (the last round's fit, on all the data)
+    or ``best`` (the round, or the cnn stage's file, with the best selection score; the
+    default until session 26). The rounds' 300-leg scores scatter by about +-0.03 while
+    the rounds differ by less, and in the three runs measured on held-out legs the last
+    round scored at least as well as the one ``best`` kept (docs/learning.md, "Session 26")"""
     teacher_view: str = "mht"
     """what the teacher reads in the demonstrations and DAgger rounds: the learner's
     Observation (``mht``) or the true pedestrians (``ground-truth``; see
@@ -108,6 +116,11 @@ class ImitationConfig:
     """torch threads of the fits (2 threads were 5x slower than 1 when the other core was
     busy)"""
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.dagger_keep not in ("last", "best"):
+            raise ValueError(f"the DAgger policy to keep is 'last' or 'best', not "
+                             f"{self.dagger_keep!r}")
 
 
 def _summary(stage: Path) -> dict[str, Any] | None:
@@ -215,7 +228,8 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         state["best"] = cnn["best"] | {"round": 0}
         shutil.copyfile(out / "cnn" / "best.pt", stage / "best.pt")
     files = shard_files(out / "demos")
-    first = cfg.demo_trials
+    # the rounds' trials follow the demonstrations that were recorded, whatever cfg says
+    first = int((_summary(out / "demos") or {}).get("trials", cfg.demo_trials))
     # the rounds refit the cnn stage's network with its loss, whatever this call's cfg says
     cnn_fit = (_summary(out / "cnn") or {}).get("config", {})
     network = cnn_fit.get("network", cfg.network)
@@ -248,7 +262,7 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
                             desc=f"dagger round {r} fit (batches)")
         last = rdir / "fit" / f"epoch-{cfg.dagger_epochs}.pt"
         s = _score(stage, last, "cnn", cfg, state["scores"], f"round-{r}")
-        kept = better(s, state["best"])
+        kept = cfg.dagger_keep == "last" or better(s, state["best"])
         if kept:
             state["best"] = s | {"round": r}
             shutil.copyfile(last, stage / "best.pt")

@@ -47,6 +47,27 @@ def test_train_all_sizes_default_to_the_pipelines(tmp_path, monkeypatch):
     assert (given.demo_trials, given.dagger_rounds, given.dagger_trials) == (3, 2, 5)
 
 
+def test_dagger_keep_reaches_the_configuration_or_is_refused(tmp_path, monkeypatch):
+    """``--dagger-keep`` picks which DAgger policy is handed on; a value that is neither
+    ``last`` nor ``best`` is refused with one line before any stage runs."""
+    pytest.importorskip("torch")
+    from navkit.learning import pipeline
+
+    seen = []
+    monkeypatch.setattr(pipeline, "run_all",
+                        lambda out, cfg, *a, **k: seen.append(cfg) or {"stages": {}})
+    assert pipeline.ImitationConfig().dagger_keep == "last"
+    res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
+                                   "--dagger-keep", "best"])
+    assert res.exit_code == 0, res.output
+    assert seen[0].imitation.dagger_keep == "best"
+    res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
+                                   "--dagger-keep", "newest"])
+    assert res.exit_code != 0 and "Traceback" not in res.output
+    assert "'last' or 'best'" in res.output and "'newest'" in res.output
+    assert len(seen) == 1 and not (tmp_path / "demos").exists()
+
+
 def test_bench_learned_is_under_bench():
     res = CliRunner().invoke(app, ["bench", "--help"])
     assert res.exit_code == 0 and "learned" in res.output

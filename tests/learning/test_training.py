@@ -45,6 +45,10 @@ def test_tiny_pipeline_trains_resumes_and_ships(tmp_path):
     dagger = json.loads((out / "dagger" / "summary.json").read_text())
     assert dagger["rounds"][0]["samples_total"] > demos["samples"]  # the learner's states
     assert [r["round"] for r in dagger["rounds"]] == [1, 2, 3]
+    # the stage hands on its last round's fit, whatever the rounds scored
+    assert all(r["kept"] for r in dagger["rounds"]) and dagger["best"]["round"] == 3
+    assert ((out / "dagger" / "best.pt").read_bytes()
+            == (out / "dagger" / "round-3" / "fit" / "epoch-1.pt").read_bytes())
     look = json.loads((out / "dagger" / "round-3" / "data" / "collect.json").read_text())
     assert look["teacher_legs"] == 0  # the lookahead round: the learner drives every leg
     counts = dagger["rounds"][2]["lookahead"]
