@@ -14,7 +14,7 @@ from typing import Any
 
 import typer
 
-from navkit.cli.common import guarded, print_rows
+from navkit.cli.common import fail, guarded, print_rows
 
 DEFAULT_OUT = Path("navkit-train")  # the same default as navkit.learning.pipeline
 TRAIN_NETWORK = "cpu-set"  # the same default as navkit.learning.imitation
@@ -287,11 +287,20 @@ def train_barn_cmd(out: Path = typer.Option(Path("navkit-train-barn"), "--out",
 @train_app.command("ship")
 def train_ship(out: Path = _OUT,
                dest: Path | None = typer.Option(None, "--dest", help="default: the package's "
-                                                "weights folder")) -> None:
+                                                "weights folder"),
+               kinds: list[str] | None = typer.Option(None, "--kind",
+                                                      help="ship only this stage's file "
+                                                           "(repeatable; default: every "
+                                                           "stage's)")) -> None:
     """Copy the kept weights of each stage into the package, with manifest entries."""
-    from navkit.learning.pipeline import ship
+    from navkit.learning.pipeline import SHIPPED_KINDS, ship
 
-    for p in guarded(lambda: ship(out, dest=dest)):
+    chosen = tuple(kinds) if kinds else SHIPPED_KINDS
+    unknown = [k for k in chosen if k not in SHIPPED_KINDS]
+    if unknown:
+        fail([f"--kind {k}: not a stage that ships weights ({', '.join(SHIPPED_KINDS)})"
+              for k in unknown])
+    for p in guarded(lambda: ship(out, chosen, dest=dest)):
         typer.echo(f"shipped {p}")
 
 

@@ -420,7 +420,11 @@ def run_all(out: Path, cfg: PipelineConfig | None = None, progress: Progress = n
     return record
 
 
-def ship(out: Path, kinds: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a1-rc"),
+#: The stages whose kept files ``ship`` copies into the package.
+SHIPPED_KINDS: tuple[str, ...] = ("cnn", "drlvo", "drl", "a1-rd", "a1-rc")
+
+
+def ship(out: Path, kinds: tuple[str, ...] = SHIPPED_KINDS,
          dest: Path | None = None) -> list[Path]:
     """Copy ``out/<kind>/best.pt`` into the package weights folder as ``<kind>-<network>.pt``
     with a manifest entry: the pipeline's command, commit, machine and wall time, the stage's

@@ -94,3 +94,22 @@ def test_train_demos_cli(tmp_path):
     assert "demos: 1 trials" in res.output
     assert (tmp_path / "demos" / "collect.json").exists()
     assert (tmp_path / "demos" / "summary.json").exists()
+
+
+def test_train_ship_kind_ships_only_the_named_stages(tmp_path, monkeypatch):
+    """``--kind`` (repeatable) names the stages whose files ship; a name that is not a
+    shipping stage is refused with one line, before anything is copied."""
+    pytest.importorskip("torch")
+    from navkit.learning import pipeline
+
+    seen = []
+    monkeypatch.setattr(pipeline, "ship", lambda out, kinds, dest=None: seen.append(kinds) or [])
+    res = CliRunner().invoke(app, ["train", "ship", "--out", str(tmp_path), "--kind", "drlvo",
+                                   "--kind", "cnn"])
+    assert res.exit_code == 0, res.output
+    res = CliRunner().invoke(app, ["train", "ship", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert seen == [("drlvo", "cnn"), pipeline.SHIPPED_KINDS]
+    res = CliRunner().invoke(app, ["train", "ship", "--out", str(tmp_path), "--kind", "dwa"])
+    assert res.exit_code != 0 and "Traceback" not in res.output
+    assert "--kind dwa" in res.output and len(seen) == 2
