@@ -100,8 +100,8 @@ _DAGGER_TRIALS = typer.Option(None, "--trials", min=1,
 
 
 _DAGGER_KEEP = typer.Option(None, "--keep",
-                            help="the DAgger policy handed on: last (the last round's fit; "
-                                 "the pipeline's default) | best (the best selection score)")
+                            help="the DAgger policy handed on: best (the best selection score; "
+                                 "the pipeline's default) | last (the last round's fit)")
 
 
 _CROWD_ROUNDS = typer.Option(0, "--crowd-rounds", min=0,

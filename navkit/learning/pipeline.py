@@ -66,14 +66,14 @@ class ImitationConfig:
     """Sizes of the imitation stages (defaults: what ``navkit train all`` runs)."""
 
     network: str = TRAIN_NETWORK
-    demo_trials: int = 96
-    """teacher trials of the demonstrations (24 until session 26: four times as many fit
-    closer and score higher, docs/learning.md, "Session 24" and "Session 26")"""
+    demo_trials: int = 24
+    """teacher trials of the demonstrations (96 were measured in sessions 24 and 26,
+    docs/learning.md)"""
     legs_per_trial: int = 10
     cnn_epochs: int = 6
     cnn_select_epochs: tuple[int, ...] = (2, 4, 6)
-    dagger_rounds: int = 3
-    dagger_trials: int = 48
+    dagger_rounds: int = 4
+    dagger_trials: int = 16
     dagger_betas: tuple[float, ...] = (0.5, 0.25)
     """the teacher's share of the legs in the first rounds; 0 after them"""
     dagger_crowd_rounds: int = 0
@@ -88,12 +88,12 @@ class ImitationConfig:
     """how the lookahead rounds label"""
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
-    dagger_keep: str = "last"
-    """which DAgger policy the stage hands on: ``last`` (the last round's fit, on all the data)
-    or ``best`` (the round, or the cnn stage's file, with the best selection score; the
-    default until session 26). The rounds' 300-leg scores scatter by about +-0.03 while
-    the rounds differ by less, and in the three runs measured on held-out legs the last
-    round scored at least as well as the one ``best`` kept (docs/learning.md, "Session 26")"""
+    dagger_keep: str = "best"
+    """which DAgger policy the stage hands on: ``best`` (the round, or the cnn stage's file,
+    with the best selection score; what made the shipped files) or ``last`` (the last
+    round's fit, on all the data). The rounds' 300-leg scores scatter by about +-0.03 while
+    the rounds differ by less; in the three runs measured on held-out legs the last round
+    scored at least as well as the one ``best`` kept (docs/learning.md, "Session 26")"""
     teacher_view: str = "mht"
     """what the teacher reads in the demonstrations and DAgger rounds: the learner's
     Observation (``mht``) or the true pedestrians (``ground-truth``; see

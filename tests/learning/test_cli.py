@@ -56,11 +56,11 @@ def test_dagger_keep_reaches_the_configuration_or_is_refused(tmp_path, monkeypat
     seen = []
     monkeypatch.setattr(pipeline, "run_all",
                         lambda out, cfg, *a, **k: seen.append(cfg) or {"stages": {}})
-    assert pipeline.ImitationConfig().dagger_keep == "last"
+    assert pipeline.ImitationConfig().dagger_keep == "best"
     res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
-                                   "--dagger-keep", "best"])
+                                   "--dagger-keep", "last"])
     assert res.exit_code == 0, res.output
-    assert seen[0].imitation.dagger_keep == "best"
+    assert seen[0].imitation.dagger_keep == "last"
     res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
                                    "--dagger-keep", "newest"])
     assert res.exit_code != 0 and "Traceback" not in res.output

@@ -20,8 +20,8 @@ def _tiny(workers: int = 1):
                                 lookahead_rounds=1,
                                 lookahead=LookaheadConfig(hold_s=0.25, horizon_s=0.5),
                                 dagger_trials=2,
-                                dagger_epochs=1, select_trials=1, select_goals=2,
-                                workers=workers)
+                                dagger_epochs=1, dagger_keep="last", select_trials=1,
+                                select_goals=2, workers=workers)
     ppo = {"total_steps": 200, "legs_per_trial": 1, "trials_per_iter": 1, "select_every": 1,
            "critic_warmup_iters": 1, "batch_size": 64}
     return PipelineConfig(imitation=imitation, ppo=ppo, kinds=("drlvo",), a1_kinds=())
