@@ -211,7 +211,8 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
     done = _summary(stage)
     if done:
         return done
-    demos_view = (_summary(out / "demos") or {}).get("teacher_view", "mht")
+    demos = _summary(out / "demos") or {}
+    demos_view = demos.get("teacher_view", "mht")
     if demos_view != cfg.teacher_view:
         raise ValueError(f"{out / 'demos'}: its teacher read {demos_view!r}, these DAgger "
                          f"rounds would read {cfg.teacher_view!r}: pass --teacher-view "
@@ -229,7 +230,7 @@ def stage_dagger(out: Path, cfg: ImitationConfig, progress: Progress = no_progre
         shutil.copyfile(out / "cnn" / "best.pt", stage / "best.pt")
     files = shard_files(out / "demos")
     # the rounds' trials follow the demonstrations that were recorded, whatever cfg says
-    first = int((_summary(out / "demos") or {}).get("trials", cfg.demo_trials))
+    first = int(demos.get("trials", cfg.demo_trials))
     # the rounds refit the cnn stage's network with its loss, whatever this call's cfg says
     cnn_fit = (_summary(out / "cnn") or {}).get("config", {})
     network = cnn_fit.get("network", cfg.network)
