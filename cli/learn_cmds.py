@@ -203,30 +203,44 @@ def train_dagger_cmd(out: Path = _OUT, rounds: int | None = typer.Option(
     typer.echo(_best_line("dagger", res, out))
 
 
-def _ppo(kind: str, out: Path, steps: int, workers: int, teacher_view: str) -> None:
+def _ppo_overrides(steps: int, keep: str | None) -> dict[str, Any]:
+    """The PPOConfig overrides of the command line, checked before any stage runs."""
+    from navkit.learning.ppo import PPOConfig
+
+    overrides = {"total_steps": steps} | ({"keep": keep} if keep is not None else {})
+    guarded(lambda: PPOConfig(**overrides))
+    return overrides
+
+
+def _ppo(kind: str, out: Path, steps: int, workers: int, teacher_view: str,
+         keep: str | None) -> None:
     from navkit.learning.pipeline import PipelineConfig, stage_ppo
 
     cfg = PipelineConfig(imitation=_imitation(workers, teacher_view=teacher_view),
-                         ppo={"total_steps": steps})
+                         ppo=_ppo_overrides(steps, keep))
     res = _stage(lambda p: stage_ppo(out, kind, cfg, p))
     typer.echo(_best_line(kind, res, out))
 
 
 _STEPS = typer.Option(300_000, "--steps", min=1, help="PPO environment steps")
+_PPO_KEEP = typer.Option(None, "--keep",
+                         help="the PPO policy handed on: last (the last iteration unless the "
+                              "start beats it by a margin the selection legs resolve; the "
+                              "default) | best (the higher selection score)")
 
 
 @train_app.command("drlvo")
 def train_drlvo(out: Path = _OUT, steps: int = _STEPS, teacher_view: str = _TEACHER_VIEW,
-                workers: int = _WORKERS) -> None:
+                keep: str | None = _PPO_KEEP, workers: int = _WORKERS) -> None:
     """PPO with the full DRL-VO reward, from the DAgger policy in --out."""
-    _ppo("drlvo", out, steps, workers, teacher_view)
+    _ppo("drlvo", out, steps, workers, teacher_view, keep)
 
 
 @train_app.command("drl")
 def train_drl(out: Path = _OUT, steps: int = _STEPS, teacher_view: str = _TEACHER_VIEW,
-              workers: int = _WORKERS) -> None:
+              keep: str | None = _PPO_KEEP, workers: int = _WORKERS) -> None:
     """PPO without the velocity-obstacle reward r_d (the DRL ablation)."""
-    _ppo("drl", out, steps, workers, teacher_view)
+    _ppo("drl", out, steps, workers, teacher_view, keep)
 
 
 _A1_STEPS = typer.Option(300_000, "--steps", min=1, help="PPO environment steps (decisions "
@@ -324,6 +338,7 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
               crossings: float = _CROSSINGS,
               stop_weight: float | None = _STOP_WEIGHT,
               steps: int = _STEPS,
+              ppo_keep: str | None = typer.Option(None, "--ppo-keep", help=_PPO_KEEP.help),
               a1_steps: int = typer.Option(300_000, "--a1-steps", min=1,
                                            help="PPO environment steps of each A1 stage"),
               do_ship: bool = typer.Option(True, "--ship/--no-ship", help="copy the weights "
@@ -341,7 +356,8 @@ def train_all(out: Path = _OUT, workers: int = _WORKERS, network: str = _NETWORK
                                               teacher_view=teacher_view,
                                               crossings=crossings, network=network,
                                               stop_weight=stop_weight),
-                         ppo={"total_steps": steps}, a1_ppo={"total_steps": a1_steps})
+                         ppo=_ppo_overrides(steps, ppo_keep),
+                         a1_ppo={"total_steps": a1_steps})
     command = "navkit " + " ".join(sys.argv[1:])
     res = _stage(lambda p: run_all(out, cfg, p, do_ship=do_ship, command=command))
     typer.echo("stage wall times: " + ", ".join(

@@ -578,9 +578,10 @@ def _scored_trial(job: tuple[str, dict[str, Any], int, int, int, int]
     kind, params, peds, goals, seed, trial = job
     spec = TrialSpec("lobby", peds, goals, seed + trial)
     res = run_trial(trial_task(spec, planner=kind, params=params, random_goals=False))
-    return [{"outcome": leg.outcome, "kind": leg.metrics.get("collision_kind"),
+    return [{"trial": trial, "leg": i, "outcome": leg.outcome,
+             "kind": leg.metrics.get("collision_kind"),
              "speed": leg.metrics.get("avg_speed_mps"), "error": leg.metrics.get("error")}
-            for leg in res.legs]
+            for i, leg in enumerate(res.legs)]
 
 
 def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
@@ -589,7 +590,9 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
     """Success, collision (pedestrian, static) and timeout rates of a weight file on protocol
     trials of the lobby's goal sequence (its first ``goals``) at ``peds`` pedestrians, MHT,
     trial seeds ``seed``, ``seed + 1``, ... (default ``SELECT_SEED``: the imitation stages';
-    disjoint from training and from the reported seed 0)."""
+    disjoint from training and from the reported seed 0). ``outcomes`` holds each leg's
+    success as ``1`` or ``0`` in the order of trial and leg, so that two files' scores on the
+    same trials pair leg for leg (:func:`resolved_worse`)."""
     from navkit.learning.weight_files import load_policy
 
     _, _, info = load_policy(weights, check_manifest=False)
@@ -597,6 +600,7 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
     legs: list[dict[str, Any]] = []
     pool_map(_scored_trial, [(kind, params, peds, goals, seed, t) for t in range(trials)],
              workers, legs.extend)
+    legs.sort(key=lambda leg: (leg.get("trial", 0), leg.get("leg", 0)))
     errors = [leg["error"] for leg in legs if leg["outcome"] == "error"]
     if legs and len(errors) == len(legs):  # a file the planner cannot drive: no score at all
         raise ValueError(f"{weights}: every selection leg of {kind} ended in an error, "
@@ -608,7 +612,8 @@ def protocol_score(weights: Path, kind: str, trials: int = 2, peds: int = 35,
             "collision_pedestrian": sum(leg["kind"] == "pedestrian" for leg in legs) / n,
             "collision_static": sum(leg["kind"] == "static" for leg in legs) / n,
             "timeout": sum(leg["outcome"] == "timeout" for leg in legs) / n,
-            "errors": len(errors), "speed_mps": float(np.mean(speeds)) if speeds else None}
+            "errors": len(errors), "speed_mps": float(np.mean(speeds)) if speeds else None,
+            "outcomes": "".join("1" if leg["outcome"] == "success" else "0" for leg in legs)}
 
 
 def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
@@ -626,6 +631,20 @@ def better(a: dict[str, Any] | None, b: dict[str, Any] | None) -> bool:
     return key(a) > key(b)
 
 
+def resolved_worse(a: dict[str, Any], b: dict[str, Any], p_max: float = 0.05) -> bool:
+    """Whether score ``a`` is below ``b`` by a margin their paired legs resolve: lower
+    success, and McNemar's exact test (:func:`navkit.eval.stats.mcnemar_exact`) over the legs
+    both scored (``outcomes`` of :func:`protocol_score`, the same trials) with p < ``p_max``.
+    Scores without paired outcomes (or of different legs) are never resolved."""
+    from navkit.eval.stats import mcnemar_exact
+
+    xa, xb = a.get("outcomes") or "", b.get("outcomes") or ""
+    if not xa or len(xa) != len(xb) or a["success"] >= b["success"]:
+        return False
+    test = mcnemar_exact([c == "1" for c in xa], [c == "1" for c in xb])
+    return test["p_value"] < p_max
+
+
 __all__ = ["FitConfig", "LabellingPlanner", "SCAN_HIT_M", "SELECT_SEED", "STOP_LABEL",
            "TEACHER", "TEACHER_VIEWS", "TRACK_GATE_M", "TRAIN_NETWORK", "TRAIN_SEED",
            "TRAIN_WORLDS",
@@ -633,5 +652,6 @@ __all__ = ["FitConfig", "LabellingPlanner", "SCAN_HIT_M", "SELECT_SEED", "STOP_L
            "collect", "fit_policy", "label_weights", "labelled_trial", "learner_planner",
            "load_state",
            "no_progress", "pool_map", "protocol_score", "random_goal_sequence",
+           "resolved_worse",
            "sensed_truth", "shard_files", "tracked_truth", "training_trials", "trial_task",
            "weighted_mse", "write_shard"]

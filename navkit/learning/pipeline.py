@@ -66,14 +66,16 @@ class ImitationConfig:
     """Sizes of the imitation stages (defaults: what ``navkit train all`` runs)."""
 
     network: str = TRAIN_NETWORK
-    demo_trials: int = 24
-    """teacher trials of the demonstrations (96 were measured in sessions 24 and 26,
-    docs/learning.md)"""
+    demo_trials: int = 96
+    """teacher trials of the demonstrations (24 until session 26; four times as many were
+    measured in sessions 24 and 26, docs/learning.md)"""
     legs_per_trial: int = 10
     cnn_epochs: int = 6
     cnn_select_epochs: tuple[int, ...] = (2, 4, 6)
-    dagger_rounds: int = 4
-    dagger_trials: int = 16
+    dagger_rounds: int = 3
+    """plain DAgger rounds (4 until session 26)"""
+    dagger_trials: int = 48
+    """learner-driven trials a round (16 until session 26)"""
     dagger_betas: tuple[float, ...] = (0.5, 0.25)
     """the teacher's share of the legs in the first rounds; 0 after them"""
     dagger_crowd_rounds: int = 0
@@ -88,10 +90,10 @@ class ImitationConfig:
     """how the lookahead rounds label"""
     dagger_epochs: int = 1
     dagger_lr: float = 5e-4
-    dagger_keep: str = "best"
-    """which DAgger policy the stage hands on: ``best`` (the round, or the cnn stage's file,
-    with the best selection score; what made the shipped files) or ``last`` (the last
-    round's fit, on all the data). The rounds' 300-leg scores scatter by about +-0.03 while
+    dagger_keep: str = "last"
+    """which DAgger policy the stage hands on: ``last`` (the last round's fit, on all the
+    data) or ``best`` (the round, or the cnn stage's file, with the best selection score;
+    the default until session 26). The rounds' 300-leg scores scatter by about +-0.03 while
     the rounds differ by less; in the three runs measured on held-out legs the last round
     scored at least as well as the one ``best`` kept (docs/learning.md, "Session 26")"""
     teacher_view: str = "mht"
@@ -106,9 +108,10 @@ class ImitationConfig:
     """weight of a stop label in the fits' loss (:func:`~navkit.learning.imitation.weighted_mse`;
     1: the plain MSE; 3 in sessions 5-16); the DAgger rounds refit with the cnn stage's"""
     select_trials: int = 12
-    """selection trials at lobby 35, also of the PPO stages (300 legs: a paired difference of
+    """selection trials at lobby 35, also of the A1 stages (300 legs: a paired difference of
     two near-identical policies has a 95 % interval of about +-0.055 there, +-0.10 on the
-    100 legs of the earlier default; docs/learning.md, "Session 13")"""
+    100 legs of the earlier default; docs/learning.md, "Session 13"); the DRL-VO and DRL
+    stages select on four times as many (:class:`~navkit.learning.ppo.PPOConfig`)"""
     select_goals: int = 25
     """legs of a selection trial (the lobby's goal sequence)"""
     workers: int = 2
@@ -331,25 +334,28 @@ class PipelineConfig:
 #: policy far); the Gaussian of A1-RC starts at a standard deviation of 0.6 (of the action
 #: range [-1, 1]); a selection every 60 iterations (at 10 Hz about 150,000 steps) and one at
 #: the end, on the imitation stages' selection trials (``SELECT_SEED``: no imitation stage
-#: chose an A1 start, so their scores are not biased by it).
+#: chose an A1 start, so their scores are not biased by it), the better of the two kept
+#: (``keep="best"``: the stage has no start worth guarding).
 A1_PPO: dict[str, Any] = {"total_steps": 300_000, "lr": 3e-4, "n_epochs": 4,
                           "batch_size": 256, "bc_coef": 1.0, "bc_final": 0.01,
                           "critic_warmup_iters": 0, "ent_coef": 0.003, "log_std_init": -0.5,
-                          "target_kl": 0.5, "select_every": 60, "select_seed": SELECT_SEED}
+                          "target_kl": 0.5, "select_every": 60, "select_seed": SELECT_SEED,
+                          "keep": "best"}
 
 
 def ppo_config(kind: str, cfg: PipelineConfig) -> PPOConfig:
     """The :class:`~navkit.learning.ppo.PPOConfig` of the PPO stage ``kind``: PPOConfig's
-    defaults (the A1 kinds over :data:`A1_PPO`), the selection and workers of the imitation
-    stages, then ``cfg.ppo`` / ``cfg.a1_ppo``. The update keeps PPOConfig's own torch threads
-    (2: it runs while the rollout workers wait), not the imitation fits' (1: they run beside
-    busy workers). ``navkit bench train`` measures this configuration."""
+    defaults (the A1 kinds over :data:`A1_PPO`, with the imitation stages' selection size;
+    DRL-VO and DRL select on PPOConfig's larger one), the workers and the selection legs of
+    the imitation stages, then ``cfg.ppo`` / ``cfg.a1_ppo``. The update keeps PPOConfig's
+    own torch threads (2: it runs while the rollout workers wait), not the imitation fits'
+    (1: they run beside busy workers). ``navkit bench train`` measures this configuration."""
     from navkit.learning.ppo import PPOConfig
 
-    shared = {"workers": cfg.imitation.workers, "select_trials": cfg.imitation.select_trials,
-              "select_goals": cfg.imitation.select_goals}
+    shared = {"workers": cfg.imitation.workers, "select_goals": cfg.imitation.select_goals}
     if kind in A1_KINDS:
-        return PPOConfig(**{**shared, **A1_PPO, **cfg.a1_ppo})
+        return PPOConfig(**{**shared, "select_trials": cfg.imitation.select_trials, **A1_PPO,
+                            **cfg.a1_ppo})
     return PPOConfig(**{**shared, "teacher_view": cfg.imitation.teacher_view, **cfg.ppo})
 
 

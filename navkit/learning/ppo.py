@@ -27,12 +27,13 @@ place; three runs from a cloned policy collapsed within 5,000 steps here, docs/l
   visited state (the teacher labels while the learner drives, as in DAgger) decays
   geometrically from ``bc_coef`` to ``bc_final`` over the run;
 - an epoch stops early once the approximate KL divergence passes ``target_kl``;
-- checkpoints are selected on protocol trials of the lobby with seeds of their own
-  (``select_seed``: disjoint from training, from the reported seed 0 and from the imitation
-  stages' selection, which chose the start), the starting policy scored on them too, so the
-  kept policy is never worse than the start on those trials. Reusing the start's score from
-  the DAgger selection biased it upward: it was the best of four rounds on the same legs
-  (docs/learning.md, "Session 21").
+- the start and the last iteration are scored on protocol trials of the lobby with seeds of
+  their own (``select_seed``: disjoint from training, from the reported seed 0 and from the
+  imitation stages' selection, which chose the start; reusing the start's DAgger score
+  biased it upward, docs/learning.md, "Session 21"), and the stage hands on the last
+  iteration unless the start beats it by a margin those paired legs resolve (``keep``,
+  :func:`hands_on`). Until session 27 it kept the higher of the two 300-leg scores, which
+  chose between near-equal policies by chance (docs/learning.md, "Session 26").
 
 The A1 baselines (``a1-rd``, ``a1-rc``; :mod:`navkit.learning.a1`) run the same loop from
 scratch: a freshly initialised :class:`~navkit.learning.a1_networks.A1Network`, decisions at
@@ -64,6 +65,7 @@ from navkit.learning.imitation import (
     load_state,
     no_progress,
     protocol_score,
+    resolved_worse,
     training_trials,
 )
 from navkit.learning.rollouts import rollout_batches, run_rollout_trial
@@ -114,9 +116,19 @@ class PPOConfig:
     "Session 17" and "Session 21")"""
     select_seed: int = PPO_SELECT_SEED
     """first trial seed of the selections (:func:`~navkit.learning.imitation.protocol_score`)"""
-    select_trials: int = 12
-    """protocol trials of 25 lobby legs a selection scores (300 legs: 195-260 s of the two
-    cores, measured in sessions 14 and 15)"""
+    keep: str = "best"
+    """which policy the stage hands on: ``best`` (the higher of the scored policies,
+    :func:`~navkit.learning.imitation.better`: PPO's output only where it beats the start on
+    the selection legs) or ``last`` (the last iteration, PPO's output, unless the start beats
+    it by a margin the selection legs resolve: McNemar's exact test, p < ``keep_p``; a guard
+    against collapse only)"""
+    keep_p: float = 0.05
+    """the p-value below which the start's lead over the last iteration counts as resolved"""
+    select_trials: int = 48
+    """protocol trials of 25 lobby legs a selection scores: 1,200 legs, about 5 min of the two
+    cores. The 300 legs of sessions 14-26 (the imitation stages' and the A1 stages' size)
+    kept PPO's output or its start by chance: in session 26 they preferred the output by
+    +0.013 and 2,400 held-out legs put it 0.019 below the start (docs/learning.md)"""
     select_goals: int = 25
     workers: int = 2
     threads: int = 2
@@ -125,6 +137,10 @@ class PPOConfig:
     docs/learning.md, Benchmarks)"""
     seed: int = 0
     time_budget_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.keep not in ("last", "best"):
+            raise ValueError(f"the PPO policy to keep is 'last' or 'best', not {self.keep!r}")
 
 
 def _new_actor(kind: str, init: Path | None, cfg: PPOConfig) -> tuple[Any, Any]:
@@ -206,14 +222,15 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
     def elapsed() -> float:
         return wall0 + time.perf_counter() - t0
 
-    def select() -> None:
+    def select(final: bool) -> None:
         actor.eval()
         path = save_policy(actor, current, kind, feats, {"ppo_steps": state["steps"]})
         s = protocol_score(path, kind, trials=cfg.select_trials, workers=cfg.workers,
                            goals=cfg.select_goals, seed=cfg.select_seed)
         rec = {"event": "select", "iteration": state["iteration"], "steps": state["steps"],
                "wall_s": elapsed(), **s}
-        if better(s, state["best"]):
+        if hands_on(rec, state["best"], state["scores"][0] if state["scores"] else None,
+                    final, cfg):
             shutil.copyfile(path, stage / "best.pt")
             state["best"] = rec
             rec["new_best"] = True
@@ -229,7 +246,7 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
         state_path.write_text(json.dumps(state, indent=1))
 
     if state["best"] is None and init is not None:  # the start is a policy worth keeping
-        select()
+        select(final=False)
         save()
     pool = None
     if cfg.workers > 1:
@@ -295,19 +312,35 @@ def train_ppo(out: Path, kind: str, init: Path | None, cfg: PPOConfig | None = N
             Path(f).unlink(missing_ok=True)
         progress(min(state["steps"], cfg.total_steps), cfg.total_steps, f"{kind} PPO steps")
         if cfg.select_every and (it + 1) % cfg.select_every == 0:
-            select()
+            select(final=state["steps"] >= cfg.total_steps)
         save()
     if pool is not None:
         pool.close()
         pool.join()
     if not state["scores"] or state["scores"][-1]["steps"] != state["steps"]:
-        select()
+        select(final=True)
         save()
     summary = {"stage": kind, "config": asdict(cfg), "steps": state["steps"],
                "iterations": state["iteration"], "wall_s": state["wall_s"],
                "best": state["best"], "init": state["init"]}
     (stage / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary
+
+
+def hands_on(score: dict[str, Any], kept: dict[str, Any] | None,
+             start: dict[str, Any] | None, final: bool, cfg: PPOConfig) -> bool:
+    """Whether the policy just scored (``score``) becomes the stage's file, given the score
+    of the file kept so far (``kept``) and the stage's first score (``start``; None when the
+    stage scored nothing yet). With ``keep="best"``: when it beats ``kept``
+    (:func:`~navkit.learning.imitation.better`). With ``keep="last"``: the first score
+    (the start, a policy worth keeping if the stage is interrupted) and the final one unless
+    the start beats it by a resolved margin (:func:`~navkit.learning.imitation.resolved_worse`);
+    scores in between are logged only."""
+    if cfg.keep == "best" or kept is None:
+        return better(score, kept)
+    if not final:
+        return False
+    return start is None or not resolved_worse(score, start, cfg.keep_p)
 
 
 def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], Any],
@@ -374,4 +407,5 @@ def _update(actor: Any, opt_pi: Any, opt_vf: Any, batch: Callable[[np.ndarray], 
             "early_stop": stop}
 
 
-__all__ = ["PPOConfig", "PPO_KINDS", "PPO_SELECT_SEED", "ROLLOUT_OFFSETS", "train_ppo"]
+__all__ = ["PPOConfig", "PPO_KINDS", "PPO_SELECT_SEED", "ROLLOUT_OFFSETS", "hands_on",
+           "train_ppo"]

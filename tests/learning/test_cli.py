@@ -56,16 +56,39 @@ def test_dagger_keep_reaches_the_configuration_or_is_refused(tmp_path, monkeypat
     seen = []
     monkeypatch.setattr(pipeline, "run_all",
                         lambda out, cfg, *a, **k: seen.append(cfg) or {"stages": {}})
-    assert pipeline.ImitationConfig().dagger_keep == "best"
+    assert pipeline.ImitationConfig().dagger_keep == "last"
     res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
-                                   "--dagger-keep", "last"])
+                                   "--dagger-keep", "best"])
     assert res.exit_code == 0, res.output
-    assert seen[0].imitation.dagger_keep == "last"
+    assert seen[0].imitation.dagger_keep == "best"
     res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
                                    "--dagger-keep", "newest"])
     assert res.exit_code != 0 and "Traceback" not in res.output
     assert "'last' or 'best'" in res.output and "'newest'" in res.output
     assert len(seen) == 1 and not (tmp_path / "demos").exists()
+
+
+def test_ppo_keep_reaches_the_configuration_or_is_refused(tmp_path, monkeypatch):
+    """``--ppo-keep`` on ``train all`` (``--keep`` on ``train drlvo``) picks which PPO policy
+    the stages hand on; another value is refused with one line before any stage runs."""
+    pytest.importorskip("torch")
+    from navkit.learning import pipeline
+
+    seen = []
+    monkeypatch.setattr(pipeline, "run_all",
+                        lambda out, cfg, *a, **k: seen.append(cfg) or {"stages": {}})
+    res = CliRunner().invoke(app, ["train", "all", "--out", str(tmp_path), "--no-ship",
+                                   "--ppo-keep", "last"])
+    assert res.exit_code == 0, res.output
+    assert seen[0].ppo["keep"] == "last"
+    assert pipeline.ppo_config("drlvo", seen[0]).keep == "last"
+    assert pipeline.ppo_config("a1-rd", seen[0]).keep == "best"  # A1 keeps its best anyway
+    for argv in (["all", "--no-ship", "--ppo-keep", "newest"], ["drlvo", "--keep", "newest"]):
+        res = CliRunner().invoke(app, ["train", argv[0], "--out", str(tmp_path), *argv[1:]])
+        assert res.exit_code != 0 and "Traceback" not in res.output
+        assert "'last' or 'best'" in res.output and "'newest'" in res.output
+    assert len(seen) == 1 and not (tmp_path / "demos").exists()
+    assert not (tmp_path / "drlvo").exists()
 
 
 def test_bench_learned_is_under_bench():

@@ -23,7 +23,7 @@ def _tiny(workers: int = 1):
                                 dagger_epochs=1, dagger_keep="last", select_trials=1,
                                 select_goals=2, workers=workers)
     ppo = {"total_steps": 200, "legs_per_trial": 1, "trials_per_iter": 1, "select_every": 1,
-           "critic_warmup_iters": 1, "batch_size": 64}
+           "critic_warmup_iters": 1, "batch_size": 64, "select_trials": 1}
     return PipelineConfig(imitation=imitation, ppo=ppo, kinds=("drlvo",), a1_kinds=())
 
 
@@ -111,6 +111,46 @@ def test_selection_prefers_success_then_no_walls_then_speed():
     assert better(score(0.80, speed=0.39), score(0.80, speed=0.38))
     assert not better(score(0.80), score(0.80))  # an exact tie keeps the incumbent
     assert better(score(0.80, speed=0.38), score(0.80, speed=None))
+
+
+def _paired(outcomes: str) -> dict:
+    return {"success": outcomes.count("1") / len(outcomes), "collision_static": 0.0,
+            "speed_mps": 0.4, "outcomes": outcomes}
+
+
+def test_a_lead_counts_as_resolved_only_when_the_paired_legs_resolve_it():
+    from navkit.learning.imitation import resolved_worse
+
+    start = _paired("1" * 300)
+    # 20 legs lost that the start won, none won that it lost: McNemar p = 2 / 2^20
+    assert resolved_worse(_paired("0" * 20 + "1" * 280), start)
+    # 5 lost against 1 won (p = 0.22): a lead the legs do not resolve
+    lost = _paired("0" * 5 + "1" * 295)
+    assert not resolved_worse(lost, start)
+    tie = _paired("0" + "1" * 299)
+    assert not resolved_worse(_paired("1" * 299 + "0"), tie)  # equal success
+    assert not resolved_worse(start, _paired("0" * 20 + "1" * 280))  # it is ahead
+    # scores of different legs, or without outcomes, never pair
+    assert not resolved_worse(_paired("0" * 20 + "1" * 180), start)
+    assert not resolved_worse({"success": 0.5, "collision_static": 0.0}, start)
+
+
+def test_ppo_hands_on_the_better_policy_or_its_last_unless_the_start_resolves_ahead():
+    from navkit.learning.ppo import PPOConfig, hands_on
+
+    start, collapsed = _paired("1" * 300), _paired("0" * 40 + "1" * 260)
+    near = _paired("0" * 4 + "1" * 296)
+    last = PPOConfig(keep="last")
+    assert hands_on(start, None, None, final=False, cfg=last)  # the start, kept meanwhile
+    assert not hands_on(_paired("1" * 300), start, start, final=False, cfg=last)
+    assert hands_on(near, start, start, final=True, cfg=last)  # below, not resolved
+    assert not hands_on(collapsed, start, start, final=True, cfg=last)
+    best = PPOConfig()
+    assert best.keep == "best"
+    assert not hands_on(near, start, start, final=True, cfg=best)
+    assert hands_on(start, near, near, final=True, cfg=best)
+    with pytest.raises(ValueError, match="'last' or 'best', not 'first'"):
+        PPOConfig(keep="first")
 
 
 def test_training_trials_depend_on_their_index_only():
