@@ -30,10 +30,11 @@ place; three runs from a cloned policy collapsed within 5,000 steps here, docs/l
 - the start and the last iteration are scored on protocol trials of the lobby with seeds of
   their own (``select_seed``: disjoint from training, from the reported seed 0 and from the
   imitation stages' selection, which chose the start; reusing the start's DAgger score
-  biased it upward, docs/learning.md, "Session 21"), and the stage hands on the last
-  iteration unless the start beats it by a margin those paired legs resolve (``keep``,
-  :func:`hands_on`). Until session 27 it kept the higher of the two 300-leg scores, which
-  chose between near-equal policies by chance (docs/learning.md, "Session 26").
+  biased it upward, docs/learning.md, "Session 21"), 1,200 legs each, and the stage hands
+  on the better of the two (``keep="best"``; with ``keep="last"`` the last iteration unless
+  the start beats it by a margin those paired legs resolve, :func:`hands_on`). Until
+  session 27 the scores had 300 legs, which chose between near-equal policies by chance
+  (docs/learning.md, "Session 26").
 
 The A1 baselines (``a1-rd``, ``a1-rc``; :mod:`navkit.learning.a1`) run the same loop from
 scratch: a freshly initialised :class:`~navkit.learning.a1_networks.A1Network`, decisions at
@@ -125,7 +126,7 @@ class PPOConfig:
     keep_p: float = 0.05
     """the p-value below which the start's lead over the last iteration counts as resolved"""
     select_trials: int = 48
-    """protocol trials of 25 lobby legs a selection scores: 1,200 legs, about 5 min of the two
+    """protocol trials of 25 lobby legs a selection scores: 1,200 legs, about 6 min of the two
     cores. The 300 legs of sessions 14-26 (the imitation stages' and the A1 stages' size)
     kept PPO's output or its start by chance: in session 26 they preferred the output by
     +0.013 and 2,400 held-out legs put it 0.019 below the start (docs/learning.md)"""
