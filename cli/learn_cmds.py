@@ -224,9 +224,10 @@ def _ppo(kind: str, out: Path, steps: int, workers: int, teacher_view: str,
 
 _STEPS = typer.Option(300_000, "--steps", min=1, help="PPO environment steps")
 _PPO_KEEP = typer.Option(None, "--keep",
-                         help="the PPO policy handed on: last (the last iteration unless the "
-                              "start beats it by a margin the selection legs resolve; the "
-                              "default) | best (the higher selection score)")
+                         help="the PPO policy handed on: best (the higher selection score "
+                              "of the start and the last iteration; the default) | last (the "
+                              "last iteration unless the start beats it by a margin the "
+                              "selection legs resolve)")
 
 
 @train_app.command("drlvo")
