@@ -124,7 +124,7 @@ def test_a_lead_counts_as_resolved_only_when_the_paired_legs_resolve_it():
     start = _paired("1" * 300)
     # 20 legs lost that the start won, none won that it lost: McNemar p = 2 / 2^20
     assert resolved_worse(_paired("0" * 20 + "1" * 280), start)
-    # 5 lost against 1 won (p = 0.22): a lead the legs do not resolve
+    # 5 lost, none won (p = 2 / 2^5 = 0.06): a lead the legs do not resolve
     lost = _paired("0" * 5 + "1" * 295)
     assert not resolved_worse(lost, start)
     tie = _paired("0" + "1" * 299)
@@ -133,6 +133,26 @@ def test_a_lead_counts_as_resolved_only_when_the_paired_legs_resolve_it():
     # scores of different legs, or without outcomes, never pair
     assert not resolved_worse(_paired("0" * 20 + "1" * 180), start)
     assert not resolved_worse({"success": 0.5, "collision_static": 0.0}, start)
+
+
+def test_a_selections_outcomes_follow_trial_and_leg_whatever_order_the_workers_finish(
+        monkeypatch, weights_file):
+    from navkit.learning import imitation
+
+    def scored(job):
+        trial = job[5]
+        return [{"trial": trial, "leg": i, "outcome": "success" if (trial + i) % 2 else
+                 "collision", "kind": None, "speed": 0.4, "error": None} for i in range(3)]
+
+    def backwards(fn, jobs, workers, on_result, tasks_per_worker=8):
+        for job in reversed(jobs):
+            on_result(fn(job))
+
+    monkeypatch.setattr(imitation, "_scored_trial", scored)
+    monkeypatch.setattr(imitation, "pool_map", backwards)
+    score = imitation.protocol_score(weights_file("drlvo", "cpu"), "drlvo", trials=2,
+                                     workers=2)
+    assert score["outcomes"] == "010" + "101" and score["success"] == 0.5
 
 
 def test_ppo_hands_on_the_better_policy_or_its_last_unless_the_start_resolves_ahead():
